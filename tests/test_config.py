@@ -1,0 +1,74 @@
+"""Config: defaults, presets, --set overrides, and errors that name the key and the file."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from vad.cli import main
+from vad.config import Config, ConfigError, config_to_dict, resolve_config
+from vad.config.loader import config_from_dict
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+
+
+@pytest.mark.parametrize("preset", ["nano", "tiny", "base"])
+def test_presets_load(preset):
+    cfg = resolve_config([CONFIGS / f"{preset}.toml"])
+    assert cfg.name == preset
+
+
+def test_set_overrides_and_types():
+    cfg = resolve_config([], ["train.steps=12", "train.lr=1e-3", "data.image_size=[64, 32]", "filter.backend=nlp"])
+    assert cfg.train.steps == 12 and cfg.train.lr == 1e-3
+    assert cfg.data.image_size == (64, 32)
+    assert cfg.filter.backend == "nlp"
+    # an int given for a float field is accepted as a float
+    assert isinstance(resolve_config([], ["train.lr=1"]).train.lr, float)
+
+
+@pytest.mark.parametrize(
+    "item, fragment",
+    [
+        ("train.nope=1", "unknown key 'train.nope'"),
+        ("nosection.x=1", "unknown key 'nosection'"),
+        ("train.steps=abc", "'train.steps' expects an integer"),
+        ("train.steps=1.5", "'train.steps' expects an integer"),
+        ("filter.backend=cvx", "is not one of"),
+        ("train=3", "'train' is a section"),
+        ("novalue", "not of the form"),
+    ],
+)
+def test_bad_overrides_name_the_key(item, fragment):
+    with pytest.raises(ConfigError, match=fragment.replace("[", r"\[").replace("(", r"\(")):
+        resolve_config([], [item])
+
+
+def test_bad_file_names_the_file(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[train]\nstepz = 3\n")
+    with pytest.raises(ConfigError, match=r"bad\.toml.*train\.stepz"):
+        resolve_config([bad])
+    with pytest.raises(ConfigError, match="not found"):
+        resolve_config([tmp_path / "missing.toml"])
+    broken = tmp_path / "broken.toml"
+    broken.write_text("[train\n")
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        resolve_config([broken])
+
+
+def test_round_trip_through_dict():
+    cfg = resolve_config([CONFIGS / "nano.toml"], ["train.steps=7"])
+    assert config_from_dict(config_to_dict(cfg)) == cfg
+    assert Config() == config_from_dict(config_to_dict(Config()))
+
+
+def test_vad_config_json(capsys):
+    assert main(["config", "--config", str(CONFIGS / "nano.toml"), "--set", "train.steps=3", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["name"] == "nano" and out["train"]["steps"] == 3
+
+
+def test_vad_config_error_exit_code(capsys):
+    assert main(["config", "--set", "train.bogus=1"]) == 2
+    assert "train.bogus" in capsys.readouterr().err

@@ -1,0 +1,1 @@
+"""One module per `vad` command: `add_arguments(parser)` and `run(args) -> int` (see vad/cli.py)."""

@@ -1,0 +1,25 @@
+"""The contract between model and everything after it: `Prediction`.
+
+Geometry in the t0 ego frame, SI units. B samples, Q_a agent queries, K modes, T_f future steps,
+Q_m map queries, P points per polyline, C commands (vad.conventions.Command order).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from torch import Tensor
+
+
+@dataclass
+class Prediction:
+    boxes: Tensor  # (B, Q_a, 9) decoded boxes, vad.conventions.Box layout (yaw in rad)
+    class_logits: Tensor  # (B, Q_a, 10) logits over DETECTION_CLASSES (sigmoid / focal)
+    motion: Tensor  # (B, Q_a, K, T_f, 2) [m] box-centre positions at t = 1..T_f (absolute, t0 frame)
+    mode_logits: Tensor  # (B, Q_a, K)
+    map_points: Tensor  # (B, Q_m, P, 2) [m]
+    map_logits: Tensor  # (B, Q_m, 3) logits over MapClass
+    plans: Tensor  # (B, C, T_f, 2) [m] rear-axle positions at t = 1..T_f, one plan per command
+    plan: Tensor  # (B, T_f, 2) [m] the plan for each sample's given command
+    bev: Tensor | None = None  # (B, D, H_bev, W_bev) BEV features, for plots
+    aux: dict[str, object] = field(default_factory=dict)  # named intermediates, deep supervision
