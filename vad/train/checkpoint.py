@@ -1,0 +1,88 @@
+"""Checkpoints: written atomically (temporary file, fsync, rename), read with `torch.load(weights_only=True)`.
+
+A checkpoint holds the model, optimizer and scheduler states, the step, the RNG states and the resolved
+config (as a plain dict). `last.pt` always points at the newest complete checkpoint; a run never replaces it
+with one whose parameters are not finite.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+FORMAT_VERSION = 1
+REQUIRED_KEYS = ("format_version", "model", "step", "config")
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that is missing, corrupt, or does not fit the run."""
+
+
+def rng_state() -> dict[str, Any]:
+    state = {
+        "python": list(random.getstate()[1]) + [random.getstate()[2] or 0],
+        "python_version": random.getstate()[0],
+        "numpy": np.random.get_state()[1].tolist(),
+        "numpy_pos": int(np.random.get_state()[2]),
+        "torch": torch.get_rng_state(),
+    }
+    if torch.cuda.is_available():
+        state["cuda"] = torch.cuda.get_rng_state_all()
+    return state
+
+
+def set_rng_state(state: dict[str, Any]) -> None:
+    py = state["python"]
+    random.setstate((state["python_version"], tuple(int(v) for v in py[:-1]), None))
+    np.random.set_state(("MT19937", np.asarray(state["numpy"], dtype=np.uint32), state["numpy_pos"], 0, 0.0))
+    torch.set_rng_state(state["torch"])
+    if "cuda" in state and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(state["cuda"])
+
+
+def save_checkpoint(path: str | Path, payload: dict[str, Any]) -> Path:
+    """Write `payload` to `path` atomically; a crash leaves either the old file or the new one, whole."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    payload = {"format_version": FORMAT_VERSION, **payload}
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "wb") as f:
+        torch.save(payload, f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    return path
+
+
+def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") -> dict[str, Any]:
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{path}: checkpoint not found")
+    try:
+        payload = torch.load(path, map_location=map_location, weights_only=True)
+    except Exception as e:  # noqa: BLE001 - any unpickling failure means a corrupt or foreign file
+        raise CheckpointError(f"{path}: not a readable checkpoint ({type(e).__name__}: {e})") from e
+    if not isinstance(payload, dict):
+        raise CheckpointError(f"{path}: not a checkpoint (top level is {type(payload).__name__})")
+    for key in REQUIRED_KEYS:
+        if key not in payload:
+            raise CheckpointError(f"{path}: missing field '{key}'")
+    if payload["format_version"] != FORMAT_VERSION:
+        raise CheckpointError(
+            f"{path}: format_version {payload['format_version']} is not the supported {FORMAT_VERSION}"
+        )
+    return payload
+
+
+def parameters_finite(state_dict: dict[str, torch.Tensor]) -> bool:
+    return all(torch.isfinite(v).all().item() for v in state_dict.values() if v.is_floating_point())
+
+
+def step_checkpoints(run_dir: str | Path) -> list[Path]:
+    """`step_000123.pt` files in `run_dir`, oldest first."""
+    return sorted(Path(run_dir).glob("step_*.pt"))

@@ -1,0 +1,297 @@
+"""The training loop of `vad train`: one entry point for one process or many (torchrun).
+
+Rank 0 alone logs (TensorBoard, progress bar) and writes checkpoints. A run stops at `train.steps`
+optimizer steps (or `train.epochs`, or `train.time_budget_s`), checkpointing atomically every
+`train.ckpt_every` steps and at the end; `resume=True` continues from `RUN_DIR/last.pt` with the same data
+order and RNG states, so the loss curve continues as if never interrupted.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from contextlib import nullcontext
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+import torch.distributed as dist
+from torch.nn.parallel import DistributedDataParallel
+
+from vad.config import Config, config_to_dict
+from vad.config.loader import config_from_dict
+from vad.train.checkpoint import (
+    CheckpointError,
+    load_checkpoint,
+    parameters_finite,
+    rng_state,
+    save_checkpoint,
+    set_rng_state,
+    step_checkpoints,
+)
+from vad.train.distributed import DistInfo, barrier, init_distributed, shutdown
+from vad.train.sampler import ResumableSampler
+from vad.train.schedule import build_optimizer, build_scheduler
+
+# config sections that must agree between a checkpoint and the run that resumes or evaluates it
+ARCHITECTURE_SECTIONS = ("model", "data")
+
+
+class TrainingError(RuntimeError):
+    """A run that cannot go on: bad records, a config that does not fit the checkpoint, a non-finite loss."""
+
+
+@dataclass
+class TrainSummary:
+    steps: int
+    seconds: float
+    last_losses: dict[str, float]
+    best_val: dict[str, float] = field(default_factory=dict)
+    run_dir: str = ""
+    samples_per_s: float = 0.0
+
+
+def config_mismatch(a: dict, b: dict, sections=ARCHITECTURE_SECTIONS) -> list[str]:
+    """Dotted keys whose values differ between two config dicts, within `sections`."""
+    out = []
+    for s in sections:
+        sa, sb = a.get(s, {}), b.get(s, {})
+        for k in sorted(set(sa) | set(sb)):
+            if sa.get(k) != sb.get(k):
+                out.append(f"{s}.{k}: checkpoint {sb.get(k)!r} vs run {sa.get(k)!r}")
+    return out
+
+
+def _autocast(cfg: Config, device: torch.device):
+    mode = cfg.train.amp
+    if mode == "bf16" or (mode == "auto" and device.type == "cuda"):
+        return torch.autocast(device_type=device.type, dtype=torch.bfloat16)
+    return nullcontext()
+
+
+def _is_oom(e: BaseException) -> bool:
+    return isinstance(e, torch.cuda.OutOfMemoryError) or "out of memory" in str(e).lower()
+
+
+class Trainer:
+    def __init__(self, cfg: Config, data_dir: str | Path, run_dir: str | Path, resume: bool = False,
+                 progress: bool = True, device: str = "auto") -> None:
+        from vad.data.dataset import RecordDataset, build_dataloader
+        from vad.losses import build_criterion
+        from vad.model import build_model
+
+        self.info: DistInfo = init_distributed(device)
+        self.cfg = cfg
+        self.run_dir = Path(run_dir)
+        self.progress = progress and self.info.is_main
+        torch.manual_seed(cfg.seed)
+        data_dir = Path(data_dir)
+        if not (data_dir / "manifest.json").is_file():
+            raise TrainingError(f"{data_dir}: no records here (manifest.json missing); run `vad data convert`")
+        self.dataset = RecordDataset(data_dir, cfg.train.split, cfg.data, train=True)
+        if len(self.dataset) == 0:
+            raise TrainingError(f"{data_dir}: split '{cfg.train.split}' has no samples")
+        self.sampler = ResumableSampler(len(self.dataset), cfg.seed, self.info.rank, self.info.world_size,
+                                        shuffle=True, batch_size=cfg.train.batch_size)
+        self.loader = build_dataloader(self.dataset, cfg.data, batch_size=cfg.train.batch_size,
+                                       sampler=self.sampler)
+        self.model = build_model(cfg).to(self.info.device)
+        self.ddp = (DistributedDataParallel(self.model, find_unused_parameters=False)
+                    if self.info.enabled else self.model)
+        self.criterion = build_criterion(cfg)
+        self.optimizer = build_optimizer(self.model, cfg.train)
+        per_epoch = self.sampler.batches_per_epoch
+        self.total_steps = cfg.train.steps or cfg.train.epochs * per_epoch
+        if self.total_steps == 0:  # time budget only: schedule as if for one long run, stop on time
+            self.total_steps = 10**7
+        self.scheduler = build_scheduler(self.optimizer, self.total_steps, cfg.train)
+        self.step = 0
+        self.best_val: dict[str, float] = {}
+        if resume:
+            self._resume()
+        self.writer = None
+        if self.info.is_main:
+            self.run_dir.mkdir(parents=True, exist_ok=True)
+            (self.run_dir / "config.json").write_text(json.dumps(config_to_dict(cfg), indent=2))
+            try:
+                from torch.utils.tensorboard import SummaryWriter  # optional: the `train` extra
+
+                self.writer = SummaryWriter(str(self.run_dir / "tb"))
+            except ImportError:
+                self.writer = None
+
+    # --- checkpoints --------------------------------------------------------------------------------
+    def _resume(self) -> None:
+        last = self.run_dir / "last.pt"
+        if not last.is_file():
+            raise TrainingError(f"{self.run_dir}: --resume given but there is no last.pt")
+        ckpt = load_checkpoint(last)
+        diff = config_mismatch(config_to_dict(self.cfg), ckpt["config"])
+        if diff:
+            raise TrainingError(f"{last}: the config does not match the checkpoint:\n  " + "\n  ".join(diff))
+        self.model.load_state_dict(ckpt["model"])
+        self.optimizer.load_state_dict(ckpt["optimizer"])
+        self.scheduler.load_state_dict(ckpt["scheduler"])
+        self.step = int(ckpt["step"])
+        self.best_val = dict(ckpt.get("best_val", {}))
+        rng = ckpt.get("rng", [])
+        if self.info.rank < len(rng):
+            set_rng_state(rng[self.info.rank])
+
+    def _gather_rng(self) -> list[dict]:
+        state = rng_state()
+        if not self.info.enabled:
+            return [state]
+        out: list = [None] * self.info.world_size
+        dist.all_gather_object(out, state)
+        return out
+
+    def save(self, name: str | None = None, collective: bool = True) -> Path | None:
+        """Every rank calls this (RNG states are gathered) unless `collective` is False (rank 0 only)."""
+        rng = self._gather_rng() if collective else [rng_state()]
+        if not self.info.is_main:
+            return None
+        state = self.model.state_dict()
+        if not parameters_finite(state):
+            raise TrainingError(f"step {self.step}: parameters are not finite; last good checkpoint kept")
+        payload = {
+            "model": state,
+            "optimizer": self.optimizer.state_dict(),
+            "scheduler": self.scheduler.state_dict(),
+            "step": self.step,
+            "rng": rng,
+            "config": config_to_dict(self.cfg),
+            "best_val": self.best_val,
+        }
+        path = save_checkpoint(self.run_dir / (name or f"step_{self.step:07d}.pt"), payload)
+        if name is None:
+            save_checkpoint(self.run_dir / "last.pt", payload)
+            for old in step_checkpoints(self.run_dir)[: -self.cfg.train.keep_checkpoints]:
+                old.unlink(missing_ok=True)
+        return path
+
+    # --- the loop -----------------------------------------------------------------------------------
+    def _batches(self):
+        per_epoch = self.sampler.batches_per_epoch
+        epoch, skip = divmod(self.step, per_epoch)
+        while True:
+            self.sampler.set_epoch(epoch, skip)
+            for batch in self.loader:
+                yield batch
+            epoch, skip = epoch + 1, 0
+
+    def train_step(self, batch) -> dict[str, float]:
+        batch = batch.to(self.info.device)
+        self.ddp.train()
+        with _autocast(self.cfg, self.info.device):
+            pred = self.ddp(batch.inputs)
+            losses = self.criterion(pred, batch.targets)
+        total = losses["total"]
+        if not torch.isfinite(total):
+            bad = [k for k, v in losses.items() if not torch.isfinite(v).all()]
+            raise TrainingError(f"step {self.step}: non-finite loss (terms: {', '.join(bad)})")
+        self.optimizer.zero_grad(set_to_none=True)
+        total.backward()
+        torch.nn.utils.clip_grad_norm_(self.model.parameters(), self.cfg.train.grad_clip)
+        self.optimizer.step()
+        self.scheduler.step()
+        self.step += 1
+        return {k: float(v.detach()) for k, v in losses.items()}
+
+    def _stop_on_time(self, started: float) -> bool:
+        budget = self.cfg.train.time_budget_s
+        flag = torch.tensor([1.0 if budget > 0 and time.monotonic() - started > budget else 0.0])
+        if self.info.enabled:
+            dist.broadcast(flag, src=0)
+        return bool(flag.item())
+
+    def fit(self) -> TrainSummary:
+        from tqdm import tqdm
+
+        from vad.train.validate import validate
+
+        started = time.monotonic()
+        first_step = self.step
+        bar = tqdm(total=self.total_steps if self.total_steps < 10**7 else None, initial=self.step,
+                   disable=not self.progress, desc="train", dynamic_ncols=True)
+        losses: dict[str, float] = {}
+        try:
+            for batch in self._batches():
+                if self.step >= self.total_steps or self._stop_on_time(started):
+                    break
+                t0 = time.monotonic()
+                try:
+                    losses = self.train_step(batch)
+                except RuntimeError as e:
+                    if _is_oom(e):
+                        raise TrainingError(
+                            f"step {self.step}: out of memory; lower train.batch_size or data.image_size"
+                        ) from e
+                    raise
+                bar.update(1)
+                if self.step % self.cfg.train.log_every == 0 or self.step == self.total_steps:
+                    shown = {k: f"{v:.3g}" for k, v in losses.items()
+                             if k in ("total", "plan_l1", "agent_cls", "map_pts", "motion_reg")}
+                    bar.set_postfix(shown)
+                    if self.writer is not None:
+                        for k, v in losses.items():
+                            self.writer.add_scalar(f"loss/{k}", v, self.step)
+                        self.writer.add_scalar("lr", self.scheduler.get_last_lr()[0], self.step)
+                        dt = max(time.monotonic() - t0, 1e-9)
+                        self.writer.add_scalar("samples_per_s",
+                                               self.cfg.train.batch_size * self.info.world_size / dt, self.step)
+                if self.cfg.train.val_every and self.step % self.cfg.train.val_every == 0:
+                    self._validate(validate)
+                if self.step % self.cfg.train.ckpt_every == 0:
+                    self.save()
+        finally:
+            bar.close()
+        if self.step > first_step or not (self.run_dir / "last.pt").exists():
+            self._validate(validate)
+            self.save()
+        barrier(self.info)
+        seconds = time.monotonic() - started
+        samples = (self.step - first_step) * self.cfg.train.batch_size * self.info.world_size
+        summary = TrainSummary(steps=self.step, seconds=seconds, last_losses=losses, best_val=self.best_val,
+                               run_dir=str(self.run_dir), samples_per_s=samples / max(seconds, 1e-9))
+        if self.writer is not None:
+            self.writer.close()
+        if self.info.is_main:
+            (self.run_dir / "summary.json").write_text(json.dumps(summary.__dict__, indent=2))
+        return summary
+
+    def _validate(self, validate) -> None:
+        if not self.info.is_main:
+            barrier(self.info)
+            return
+        metrics = validate(self.model, self.cfg, self.dataset.records_dir, self.info.device)
+        barrier(self.info)
+        if not metrics:
+            return
+        if self.writer is not None:
+            for k, v in metrics.items():
+                self.writer.add_scalar(f"val/{k}", v, self.step)
+        key = "l2_3s"
+        if key in metrics and math.isfinite(metrics[key]) and metrics[key] < self.best_val.get(key, math.inf):
+            self.best_val = {**metrics, "step": self.step}
+            self.save("best.pt", collective=False)
+
+
+def train(cfg: Config, data_dir: str | Path, run_dir: str | Path, resume: bool = False,
+          progress: bool = True) -> TrainSummary:
+    trainer = Trainer(cfg, data_dir, run_dir, resume=resume, progress=progress)
+    try:
+        return trainer.fit()
+    finally:
+        shutdown(trainer.info)
+
+
+def config_from_checkpoint(ckpt: dict, origin: str) -> Config:
+    try:
+        return config_from_dict(ckpt["config"], origin)
+    except Exception as e:  # noqa: BLE001
+        raise CheckpointError(f"{origin}: the saved config does not fit this version: {e}") from e
+
+
+__all__ = ["Trainer", "TrainSummary", "TrainingError", "train", "config_from_checkpoint"]
