@@ -49,6 +49,7 @@ from vad.conventions import (
     MapClass,
     command_from_future,
 )
+from vad.data.record import SceneRecord
 
 KEYFRAME_STRIDE = 5  # 10 Hz frames per 2 Hz keyframe
 
@@ -523,3 +524,46 @@ def keyframes(
             map_points=map_points,
             map_labels=map_labels,
         )
+
+
+def to_records(scenario: Scenario) -> list[SceneRecord]:
+    """The scenario's keyframes as the project's scene records (no cameras), linked by prev/next tokens."""
+    kfs = list(keyframes(scenario))
+    records = []
+    for i, kf in enumerate(kfs):
+        records.append(
+            SceneRecord(
+                sample_token=kf.sample_token,
+                scene_token=scenario.scene_token or scenario.scenario_id,
+                scene_name=scenario.scenario_id,
+                prev_token=kfs[i - 1].sample_token if i > 0 else "",
+                next_token=kfs[i + 1].sample_token if i + 1 < len(kfs) else "",
+                timestamp=kf.timestamp_us,
+                camera_names=[],
+                image_paths=[],
+                image_sizes=np.zeros((0, 2), dtype=np.int64),
+                intrinsics=np.zeros((0, 3, 3)),
+                cam_to_ego=np.zeros((0, 4, 4)),
+                ego_to_global=kf.ego_to_global,
+                ego_status=kf.ego_status,
+                command=kf.command,
+                ego_history=kf.ego_history,
+                ego_history_mask=kf.ego_history_mask,
+                ego_future=kf.ego_future,
+                ego_future_mask=kf.ego_future_mask,
+                boxes=kf.boxes,
+                labels=kf.labels,
+                instance_tokens=list(kf.instance_tokens),
+                agent_future=kf.agent_future,
+                agent_future_mask=kf.agent_future_mask,
+                map_points=kf.map_points,
+                map_labels=kf.map_labels,
+                extra={
+                    "source": "scenarionet",
+                    "location": scenario.location,
+                    "scenario_file": Path(scenario.source).name,
+                    "frame_index": kf.frame_index,
+                },
+            )
+        )
+    return records
