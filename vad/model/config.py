@@ -1,11 +1,65 @@
-"""Settings of the VAD network. Presets (configs/*.toml) override these."""
+"""Settings of the VAD network. Presets (configs/*.toml) override these.
+
+Defaults are the paper's VAD-Base (and its code base's) values; `configs/tiny.toml` and `configs/nano.toml`
+override the sizes. BEV grid: `bev_size = (H, W)` with rows along x (forward) and columns along y (left),
+covering vad.conventions.X_RANGE x Y_RANGE.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+BACKBONES = ("resnet18", "resnet34", "resnet50", "resnet101")
+
 
 @dataclass(frozen=True)
 class ModelConfig:
+    # --- image backbone + neck ---------------------------------------------------------------------------
+    backbone: str = "resnet50"  # one of BACKBONES (torchvision, never downloaded)
+    backbone_weights: str = ""  # optional local state_dict file (torch.load(weights_only=True)); "" = random init
+    backbone_stages: tuple[int, ...] = (4,)  # ResNet stages fed to the FPN (4 = C5, stride 32), as VAD: one level
+    backbone_frozen_stages: int = 1  # stem + this many stages get no gradient (the code base: 1)
+    backbone_norm_eval: bool = True  # BatchNorm layers of the backbone kept in eval mode (the code base)
     embed_dims: int = 256
+    num_heads: int = 8
+    ffn_dims: int = 512  # 2 x embed_dims, as the code base
+    dropout: float = 0.1
+    # --- BEV encoder (BEVFormer-style) -------------------------------------------------------------------
+    bev_size: tuple[int, int] = (200, 200)  # (H over x, W over y) cells
+    encoder_layers: int = 6
+    pillar_points: int = 4  # reference heights per BEV query
+    pillar_z_range: tuple[float, float] = (-0.2, 3.8)  # [m] ego frame; the code base's LiDAR z in [-2, 2]
+    sca_points: int = 8  # sampling points per head and level in spatial cross-attention (over all heights)
+    tsa_points: int = 4  # sampling points per head in temporal self-attention
+    # --- decoders (agent and map heads) ------------------------------------------------------------------
+    decoder_layers: int = 6
+    decoder_points: int = 4  # deformable sampling points per head on the BEV
+    num_agent_queries: int = 300
+    num_map_queries: int = 100
+    map_points: int = 20  # points per polyline query (vad.conventions.MAP_POINTS)
+    # --- motion and planning -----------------------------------------------------------------------------
+    num_modes: int = 6
+    motion_layers: int = 1  # agent-agent and agent-map interaction layers
+    planning_layers: int = 1  # ego-agent and ego-map interaction layers
     use_ego_status: bool = False  # the paper's main results do not feed ego status to the planner
+
+    def __post_init__(self) -> None:
+        if self.backbone not in BACKBONES:
+            raise ValueError(f"model.backbone = {self.backbone!r}; valid choices: {', '.join(BACKBONES)}")
+        if not self.backbone_stages or any(s not in (1, 2, 3, 4) for s in self.backbone_stages):
+            raise ValueError(f"model.backbone_stages = {self.backbone_stages}; use stages among 1, 2, 3, 4")
+        if list(self.backbone_stages) != sorted(set(self.backbone_stages)):
+            raise ValueError(f"model.backbone_stages = {self.backbone_stages} must be increasing, no repeats")
+        if self.embed_dims % self.num_heads:
+            raise ValueError(f"model.embed_dims = {self.embed_dims} is not divisible by num_heads = {self.num_heads}")
+        if self.sca_points % self.pillar_points:
+            raise ValueError(
+                f"model.sca_points = {self.sca_points} must be a multiple of pillar_points = {self.pillar_points}"
+            )
+        if min(self.bev_size) < 2:
+            raise ValueError(f"model.bev_size = {self.bev_size} must be at least 2 x 2")
+        for name in ("encoder_layers", "decoder_layers", "num_agent_queries", "num_map_queries", "num_modes"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"model.{name} = {getattr(self, name)} must be >= 1")
+        if self.map_points < 2:
+            raise ValueError(f"model.map_points = {self.map_points} must be >= 2")
