@@ -1,0 +1,38 @@
+"""`vad data convert --dataroot DIR --version V --out RECORDS`: a nuScenes-format dataset -> scene records."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--dataroot", required=True, help="nuScenes-format dataset folder (real or `vad data synth`)")
+    p.add_argument("--version", required=True, help="v1.0-mini, v1.0-trainval, v1.0-test or v1.0-synth")
+    p.add_argument("--out", required=True, help="records folder to write (RECORDS/manifest.json + records/)")
+    p.add_argument("--split", action="append", default=None, help="convert only this split (repeatable)")
+    p.add_argument("--max-scenes", type=int, default=None, help="at most this many scenes per split")
+    p.add_argument("--min-points", type=int, default=0, help="drop boxes with fewer lidar+radar points")
+    p.add_argument("--no-can-bus", action="store_true", help="ego status from poses even where the CAN bus exists")
+    p.add_argument("--no-images", action="store_true", help="write records without cameras")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing records folder (after success)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from vad.data.convert import convert_dataset
+    from vad.data.keyframe import ConvertOptions
+    from vad.data.nuscenes_source import DatasetError
+    from vad.data.record import RecordFormatError
+
+    options = ConvertOptions(min_points=args.min_points, use_can_bus=not args.no_can_bus, images=not args.no_images)
+    try:
+        manifest = convert_dataset(
+            args.dataroot, args.version, args.out, splits=args.split, options=options,
+            overwrite=args.overwrite, max_scenes=args.max_scenes,
+        )  # fmt: skip
+    except (DatasetError, RecordFormatError, FileExistsError) as e:
+        print(f"vad data convert: {e}", file=sys.stderr)
+        return 2
+    counts = ", ".join(f"{k}: {v}" for k, v in manifest.counts.items())
+    print(f"wrote {sum(manifest.counts.values())} records ({counts}) to {args.out}")
+    return 0
