@@ -17,7 +17,7 @@ import numpy as np
 
 from vad.conventions import BOX_DIM, DETECTION_CLASSES, Box
 from vad.data.scenarionet import safe_load_pickle
-from vad.data.transforms import apply, invert, wrap_angle, yaw_of
+from vad.data.transforms import apply, wrap_angle, yaw_of
 
 
 class InfoFormatError(ValueError):
@@ -68,7 +68,7 @@ def load_info_keyframe(path: str | os.PathLike, index: int = 0) -> InfoKeyframe:
         raise InfoFormatError(f"{path}: field {e} missing or malformed") from e
     by_label = {v: k for k, v in categories.items()}
     labels = np.array([DETECTION_CLASSES.index(by_label[m]) if m in by_label else -1 for m in mm_labels], dtype=np.int64)
-    cam_to_ego = np.stack([l2e @ invert(m) for m in l2c])
+    cam_to_ego = np.stack([l2e @ np.linalg.inv(m) for m in l2c])
 
     boxes = np.zeros((len(raw), BOX_DIM))
     boxes[:, [Box.X, Box.Y, Box.Z]] = apply(l2e, raw[:, :3])

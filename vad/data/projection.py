@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 
 from vad.conventions import Box
-from vad.data.transforms import invert
 
 MIN_DEPTH = 0.1  # [m] points closer to (or behind) the image plane are not visible
 
@@ -21,8 +20,7 @@ def ego_to_image(intrinsics: np.ndarray, cam_to_ego: np.ndarray) -> np.ndarray:
     cam_to_ego = np.asarray(cam_to_ego, dtype=np.float64)
     k4 = np.broadcast_to(np.eye(4), intrinsics.shape[:-2] + (4, 4)).copy()
     k4[..., :3, :3] = intrinsics
-    inv = np.stack([invert(m) for m in cam_to_ego.reshape(-1, 4, 4)]).reshape(cam_to_ego.shape)
-    return k4 @ inv
+    return k4 @ np.linalg.inv(cam_to_ego)  # a general inverse: stored calibrations are not exactly rigid
 
 
 def project(ego_to_img: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
