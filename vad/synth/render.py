@@ -1,0 +1,388 @@
+"""Pinhole camera renderer of the synthetic world: ground raster + agent boxes -> one RGB camera image.
+
+Per pixel, a ray through the pixel centre (u + 0.5, v + 0.5) is cast from the camera centre:
+- sky: a vertical gradient by the ray's elevation (what no other surface covers);
+- ground: intersection with the plane z = 0, colour looked up in the `GroundRaster` (nearest texel of a
+  mip level picked from the pixel's ground footprint, so distant paint fades instead of flickering),
+  a soft contact shadow under each agent, distance haze;
+- agents: a vectorised ray / oriented-box slab test over the box's projected bounding rectangle only, giving
+  depth, entry face and hit point; the class style (`vad.synth.render_styles`) paints the face, the face normal
+  shades it against a sun and a fill light.
+Every surface writes only where it is nearer than what the z-buffer holds (true occlusion, any box order).
+
+Frames: world z up; `cam_to_world` (4, 4) maps nuScenes camera coordinates (x right, y down, z forward) to
+world; `K` (3, 3) maps camera coordinates to pixels as the devkit's `view_points` does. Depth is the camera
+z-depth [m]. Pure numpy; no randomness (deterministic for the same inputs).
+"""
+
+from __future__ import annotations
+
+import zlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from vad.synth.ground import GroundRaster
+from vad.synth.render_styles import (
+    FACE_BACK,
+    FACE_BOTTOM,
+    FACE_FRONT,
+    FACE_LEFT,
+    FACE_RIGHT,
+    FACE_TOP,
+    style_for,
+    surface,
+)
+
+
+@dataclass(frozen=True)
+class Lighting:
+    """Light and atmosphere of the rendered world (RGB 0-255, directions in the world frame, z up)."""
+
+    sun: tuple[float, float, float] = (0.45, 0.6, 0.85)  # direction towards the sun (normalised on use)
+    ambient: float = 0.5  # brightness of a face that neither light reaches
+    sun_strength: float = 0.5
+    fill_strength: float = 0.18  # light from the opposite side, so the two shadowed sides still differ
+    fog_distance: float = 260.0  # [m] e-folding distance of the haze
+    haze: tuple[int, int, int] = (196, 204, 212)
+    sky_horizon: tuple[int, int, int] = (206, 216, 228)
+    sky_zenith: tuple[int, int, int] = (96, 140, 206)
+    shadow_darkness: float = 0.45  # fraction of light removed under an agent
+    shadow_margin: float = 0.4  # [m] soft edge of the contact shadow around the footprint
+
+
+DEFAULT_LIGHTING = Lighting()
+
+
+@dataclass(frozen=True)
+class CameraRender:
+    """What one camera sees, with the z-buffer kept for checks (which agent is where, visibility)."""
+
+    image: np.ndarray  # (H, W, 3) uint8 RGB
+    depth: np.ndarray  # (H, W) float32 [m] camera z-depth of the visible surface, inf for sky
+    agent: np.ndarray  # (H, W) int32 index into `boxes` of the visible agent, -1 for ground / sky
+
+
+@lru_cache(maxsize=32)
+def _camera_rays(k_bytes: bytes, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+    """-> (rays (H, W, 3) camera frame with z = 1, norms (H, W)); cached per intrinsics and image size."""
+    K = np.frombuffer(k_bytes, dtype=np.float64).reshape(3, 3)
+    u, v = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)  # (H, W) [px] pixel centres
+    pix = np.stack([u, v, np.ones_like(u)], axis=-1)  # (H, W, 3)
+    rays = pix @ np.linalg.inv(K).T
+    rays = rays / rays[..., 2:3]  # z = 1: the ray parameter t is the camera z-depth
+    rays.setflags(write=False)
+    norms = np.linalg.norm(rays, axis=-1)
+    norms.setflags(write=False)
+    return rays, norms
+
+
+def _validate(boxes, classes, K, cam_to_world, width, height, instance_ids):
+    boxes = np.asarray(boxes, dtype=np.float64)
+    if boxes.size == 0:
+        boxes = boxes.reshape(0, 7)
+    if boxes.ndim != 2 or boxes.shape[1] < 7:
+        raise ValueError(f"boxes must be (N, 7) x, y, z_centre, l, w, h, yaw, got shape {boxes.shape}")
+    if not np.all(np.isfinite(boxes[:, :7])):
+        raise ValueError("boxes contain non-finite values")
+    if np.any(boxes[:, 3:6] <= 0):
+        raise ValueError(
+            f"boxes must have positive l, w, h; rows {np.flatnonzero(np.any(boxes[:, 3:6] <= 0, 1)).tolist()}"
+        )
+    if len(classes) != len(boxes):
+        raise ValueError(f"classes has {len(classes)} names for {len(boxes)} boxes")
+    if instance_ids is not None and len(instance_ids) != len(boxes):
+        raise ValueError(f"instance_ids has {len(instance_ids)} entries for {len(boxes)} boxes")
+    K = np.asarray(K, dtype=np.float64)
+    if K.shape != (3, 3) or not np.all(np.isfinite(K)) or abs(np.linalg.det(K)) < 1e-12:
+        raise ValueError(f"K must be a finite invertible (3, 3) intrinsic matrix, got {K.tolist()}")
+    T = np.asarray(cam_to_world, dtype=np.float64)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise ValueError(f"cam_to_world must be a finite (4, 4) matrix, got shape {T.shape}")
+    R = T[:3, :3]
+    if not np.allclose(R @ R.T, np.eye(3), atol=1e-4) or np.linalg.det(R) < 0:
+        raise ValueError("cam_to_world[:3, :3] must be a rotation matrix (orthonormal, det +1)")
+    if int(width) != width or int(height) != height or width < 1 or height < 1:
+        raise ValueError(f"width and height must be positive integers, got {width} x {height}")
+    return boxes[:, :7], np.ascontiguousarray(K), T
+
+
+def _tint(instance_id) -> float:
+    """Stable per-instance brightness factor in [0.8, 1.15] (same agent, same shade in every frame)."""
+    h = zlib.crc32(str(instance_id).encode("utf-8")) % 1000
+    return 0.8 + 0.35 * h / 999.0
+
+
+def _sky(elev: np.ndarray, light: Lighting) -> np.ndarray:
+    """(H, W, 3) float32 sky colour from the sine of each ray's elevation (H, W)."""
+    t = np.clip(elev / 0.4, 0.0, 1.0) ** 0.7
+    hor = np.asarray(light.sky_horizon, np.float32)
+    zen = np.asarray(light.sky_zenith, np.float32)
+    sky = hor + (zen - hor) * t[..., None].astype(np.float32)
+    sky[elev < 0] = light.haze
+    return sky
+
+
+def _fog(col: np.ndarray, dist: np.ndarray, light: Lighting) -> np.ndarray:
+    f = (1.0 - np.exp(-dist / light.fog_distance)).astype(np.float32)[:, None]  # (n, 1)
+    return col * (1.0 - f) + np.asarray(light.haze, np.float32) * f
+
+
+@dataclass(frozen=True)
+class _ViewGeometry:
+    """What depends only on the intrinsics, the image size, the camera's tilt and height over the ground.
+
+    A camera on a planar ego keeps these from frame to frame, so they are computed once and cached.
+    """
+
+    sky: np.ndarray  # (H, W, 3) float32 sky colour
+    depth: np.ndarray  # (H, W) float32 [m] camera depth of the ground, inf where the ray misses it
+    t_map: np.ndarray  # (H, W) float64 [m] same as depth with nan where it misses (for shadows)
+    rows: np.ndarray  # (n,) int pixel rows of ground hits
+    cols: np.ndarray  # (n,) int pixel columns of ground hits
+    rays: np.ndarray  # (n, 3) camera-frame rays (z = 1) of the ground hits
+    t: np.ndarray  # (n,) [m] their depth
+    fog: np.ndarray  # (n, 1) float32 haze fraction
+    levels: tuple[tuple[int, np.ndarray], ...]  # (mip level, indices into the n hits) pairs
+
+
+@lru_cache(maxsize=64)
+def _view_geometry(k_bytes, width, height, tilt_bytes, height_m, mip_base, n_levels, light) -> _ViewGeometry:
+    rays, norms = _camera_rays(k_bytes, width, height)
+    K = np.frombuffer(k_bytes, dtype=np.float64).reshape(3, 3)
+    tilt = np.frombuffer(tilt_bytes, dtype=np.float64)  # (3,) world z axis seen in camera coordinates
+    dz = rays @ tilt  # (H, W) world z of each ray
+    sky = _sky(dz / norms, light)
+    hit = (dz < -1e-9) if height_m > 0 else np.zeros_like(dz, dtype=bool)
+    rows, cols = np.nonzero(hit)
+    t = -height_m / dz[rows, cols]  # (n,) [m]
+    t_map = np.full((height, width), np.nan)
+    t_map[rows, cols] = t
+    depth = np.where(hit, t_map, np.inf).astype(np.float32)
+    # mip level from the pixel's ground footprint: area t^2 / (f^2 |d_z|) for a z = 1 ray
+    f_px = float(np.sqrt(abs(K[0, 0] * K[1, 1])))
+    foot = t / (f_px * np.sqrt(-dz[rows, cols]))  # (n,) [m] side of the footprint
+    level = np.clip(np.rint(np.log2(np.maximum(foot / mip_base, 1e-6))), 0, n_levels - 1).astype(np.int64)
+    levels = tuple((k, np.flatnonzero(level == k)) for k in range(n_levels) if np.any(level == k))
+    fog = (1.0 - np.exp(-t * norms[rows, cols] / light.fog_distance)).astype(np.float32)[:, None]
+    out = _ViewGeometry(sky, depth, t_map, rows, cols, rays[rows, cols], t, fog, levels)
+    for a in (out.sky, out.depth, out.t_map, out.rows, out.cols, out.rays, out.t, out.fog):
+        a.setflags(write=False)
+    return out
+
+
+def _ground(ground: GroundRaster, geo: _ViewGeometry, R: np.ndarray, o: np.ndarray, light: Lighting, colour):
+    """Write the ground colours of the pixels whose ray meets z = 0 into `colour` (H, W, 3)."""
+    if geo.t.size == 0:
+        return
+    x = o[0] + geo.t * (geo.rays @ R[0])  # (n,) [m] world x of the ground hit
+    y = o[1] + geo.t * (geo.rays @ R[1])
+    pyr = ground.pyramid
+    out = np.empty((geo.t.shape[0], 3), dtype=np.float32)
+    x0, y0 = ground.origin
+    for k, sel in geo.levels:
+        img = pyr[min(k, len(pyr) - 1)]
+        rk = ground.resolution * (2 ** min(k, len(pyr) - 1))
+        c = np.floor((x[sel] - x0) / rk).astype(np.int64)
+        r = np.floor((y0 - y[sel]) / rk).astype(np.int64)
+        inside = (c >= 0) & (c < img.shape[1]) & (r >= 0) & (r < img.shape[0])
+        if inside.all():
+            out[sel] = img[r, c]
+        else:
+            vals = np.empty((sel.size, 3), dtype=np.float32)
+            vals[:] = ground.outside_colour
+            vals[inside] = img[r[inside], c[inside]]
+            out[sel] = vals
+    colour[geo.rows, geo.cols] = out + (np.asarray(light.haze, np.float32) - out) * geo.fog
+
+
+def _face_shades(yaw: float, light: Lighting) -> np.ndarray:
+    """(6,) brightness of the faces FACE_FRONT..FACE_BOTTOM of a box with heading `yaw`."""
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    normals = np.zeros((6, 3))
+    normals[FACE_FRONT] = (cy, sy, 0.0)
+    normals[FACE_BACK] = (-cy, -sy, 0.0)
+    normals[FACE_LEFT] = (-sy, cy, 0.0)
+    normals[FACE_RIGHT] = (sy, -cy, 0.0)
+    normals[FACE_TOP] = (0.0, 0.0, 1.0)
+    normals[FACE_BOTTOM] = (0.0, 0.0, -1.0)
+    sun = np.asarray(light.sun, dtype=np.float64)
+    sun = sun / np.linalg.norm(sun)
+    fill = np.array([-sun[0], -sun[1], 0.3])
+    fill = fill / np.linalg.norm(fill)
+    return (
+        light.ambient
+        + light.sun_strength * np.maximum(normals @ sun, 0)
+        + light.fill_strength * np.maximum(normals @ fill, 0)
+    )
+
+
+def _corners(boxes: np.ndarray, grow: float = 0.0) -> np.ndarray:
+    """(N, 8, 3) world corners of box rows (N, 7); `grow` [m] widens the footprint (shadow rectangles)."""
+    x, y, z, ln, w, h, yaw = boxes.T
+    sx = np.array([1, 1, -1, -1, 1, 1, -1, -1]) * 0.5
+    sy = np.array([1, -1, -1, 1, 1, -1, -1, 1]) * 0.5
+    sz = np.array([1, 1, 1, 1, -1, -1, -1, -1]) * 0.5
+    ax = sx[None] * ln[:, None] + np.sign(sx)[None] * grow  # (N, 8) [m] box frame
+    ay = sy[None] * w[:, None] + np.sign(sy)[None] * grow
+    c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+    return np.stack(
+        [x[:, None] + c * ax - s * ay, y[:, None] + s * ax + c * ay, z[:, None] + sz[None] * h[:, None]], -1
+    )
+
+
+def _regions(pts: np.ndarray, R, o, K, near, width, height) -> np.ndarray:
+    """(N, 4) pixel rectangles (u0, v0, u1, v1) covering the points (N, M, 3); u1 <= u0 when out of view."""
+    cam = (pts - o) @ R  # (N, M, 3) camera frame
+    z = cam[..., 2]
+    out = np.zeros((pts.shape[0], 4), dtype=np.int64)
+    front = z.min(axis=1) >= near
+    straddle = (z.max(axis=1) >= near) & ~front
+    out[straddle] = (0, 0, width, height)  # crosses the camera plane: test the whole image
+    if front.any():
+        uvw = cam[front] @ K.T
+        uv = uvw[..., :2] / uvw[..., 2:3]  # (F, M, 2) [px]
+        lo = np.floor(uv.min(axis=1)) - 1
+        hi = np.ceil(uv.max(axis=1)) + 1
+        lo = np.clip(lo, 0, [width, height])
+        hi = np.clip(hi, 0, [width, height])
+        out[front] = np.concatenate([lo, hi], axis=1).astype(np.int64)
+    return out
+
+
+def render_layers(
+    ground: GroundRaster,
+    boxes: np.ndarray,
+    classes: Sequence[str],
+    K: np.ndarray,
+    cam_to_world: np.ndarray,
+    width: int,
+    height: int,
+    *,
+    instance_ids: Sequence | None = None,
+    lighting: Lighting = DEFAULT_LIGHTING,
+    near: float = 0.05,
+    shadows: bool = True,
+) -> CameraRender:
+    """Render one camera, keeping depth and the per-pixel agent index (arguments as `render_camera`)."""
+    boxes, K, T = _validate(boxes, classes, K, cam_to_world, width, height, instance_ids)
+    width, height = int(width), int(height)
+    styles = [style_for(c) for c in classes]
+    R, o = T[:3, :3], T[:3, 3]
+    rays, _ = _camera_rays(K.tobytes(), width, height)
+    geo = _view_geometry(
+        K.tobytes(),
+        width,
+        height,
+        np.round(R[2], 12).tobytes(),
+        round(float(o[2]), 9),
+        ground.resolution,
+        ground.mip_levels,
+        lighting,
+    )
+
+    colour = geo.sky.copy()  # (H, W, 3) float32
+    depth = geo.depth.copy()  # (H, W) float32 [m]
+    agent = np.full((height, width), -1, dtype=np.int32)
+    _ground(ground, geo, R, o, lighting, colour)
+    if len(boxes) == 0:
+        return CameraRender(np.clip(colour + 0.5, 0, 255).astype(np.uint8), depth, agent)
+
+    regions = _regions(_corners(boxes), R, o, K, near, width, height)  # (N, 4)
+    casts = np.zeros(len(boxes), dtype=bool)
+    if shadows:
+        casts = (boxes[:, 2] - 0.5 * boxes[:, 5]) < 0.5
+        foot = _corners(boxes, lighting.shadow_margin)[:, 4:] * [1.0, 1.0, 0.0]  # (N, 4, 3) on z = 0
+        shadow_regions = _regions(foot, R, o, K, near, width, height)
+        for i in np.flatnonzero(casts):
+            u0, v0, u1, v1 = shadow_regions[i]
+            if u1 > u0 and v1 > v0:
+                _contact_shadow(colour, geo.t_map, rays, R, o, (v0, v1, u0, u1), boxes[i], lighting)
+
+    for i in np.flatnonzero((regions[:, 2] > regions[:, 0]) & (regions[:, 3] > regions[:, 1])):
+        x, y, z, ln, w, h, yaw = boxes[i]
+        u0, v0, u1, v1 = regions[i]
+        cy, sy = np.cos(yaw), np.sin(yaw)
+        ox, oy, oz = o[0] - x, o[1] - y, o[2] - z
+        ob = np.array([cy * ox + sy * oy, -sy * ox + cy * oy, oz])  # camera centre in the box frame
+        # camera rays of the region straight into the box frame: world = R @ ray, box = Rz(-yaw) @ world
+        Rb = np.array([[cy, sy, 0.0], [-sy, cy, 0.0], [0.0, 0.0, 1.0]]) @ R
+        db = np.einsum("ij,hwj->ihw", Rb, rays[v0:v1, u0:u1])  # (3, h', w')
+        half = np.array([0.5 * ln, 0.5 * w, 0.5 * h])[:, None, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / db
+            ta = (-half - ob[:, None, None]) * inv
+            tb = (half - ob[:, None, None]) * inv
+        tmin = np.minimum(ta, tb)  # (3, h', w') slab entry per axis
+        tnear = tmin.max(axis=0)  # nan only on exact slab planes, where the test below fails
+        tfar = np.maximum(ta, tb).min(axis=0)
+        hit = (tnear <= tfar) & (tnear > near) & (tnear < depth[v0:v1, u0:u1])
+        rr, cc = np.nonzero(hit)
+        if rr.size == 0:
+            continue
+        tn = tnear[rr, cc]  # (n,) [m]
+        axis = np.argmax(tmin[:, rr, cc], axis=0)  # (n,) 0: x, 1: y, 2: z
+        dbh = db[:, rr, cc]  # (3, n)
+        positive = dbh[axis, np.arange(rr.size)] > 0  # moving along +axis: enters through the negative face
+        face = np.where(
+            axis == 0,
+            np.where(positive, FACE_BACK, FACE_FRONT),
+            np.where(
+                axis == 1,
+                np.where(positive, FACE_RIGHT, FACE_LEFT),
+                np.where(positive, FACE_BOTTOM, FACE_TOP),
+            ),
+        )
+        local = (ob[:, None] + tn[None, :] * dbh).T  # (n, 3) [m] hit point in the box frame
+        tint = 1.0 if instance_ids is None else _tint(instance_ids[i])
+        col, keep = surface(styles[i], face, local, (ln, w, h), tint)
+        if not keep.all():
+            rr, cc, tn, face, col, dbh = rr[keep], cc[keep], tn[keep], face[keep], col[keep], dbh[:, keep]
+        col *= _face_shades(yaw, lighting).astype(np.float32)[face][:, None]
+        col = _fog(col, tn * np.sqrt((dbh * dbh).sum(axis=0)), lighting)
+        colour[v0 + rr, u0 + cc] = col
+        depth[v0 + rr, u0 + cc] = tn
+        agent[v0 + rr, u0 + cc] = i
+
+    image = np.clip(colour + 0.5, 0, 255).astype(np.uint8)
+    return CameraRender(image=image, depth=depth, agent=agent)
+
+
+def _contact_shadow(colour, t_map, rays, R, o, region, box, light: Lighting) -> None:
+    """Darken the ground under and just around a box's footprint, soft at the edge (before agents are drawn)."""
+    v0, v1, u0, u1 = region
+    x, y, _, ln, w, _, yaw = box
+    t = t_map[v0:v1, u0:u1]  # (h', w') [m], nan where the ray misses the ground
+    d = rays[v0:v1, u0:u1] @ R[:2].T  # (h', w', 2) world x, y of the rays
+    qx, qy = o[0] + t * d[..., 0] - x, o[1] + t * d[..., 1] - y
+    c, s = np.cos(yaw), np.sin(yaw)
+    ex = np.maximum(np.abs(c * qx + s * qy) - 0.5 * ln, 0.0)
+    ey = np.maximum(np.abs(-s * qx + c * qy) - 0.5 * w, 0.0)
+    with np.errstate(invalid="ignore"):
+        k = np.clip(1.0 - np.hypot(ex, ey) / light.shadow_margin, 0.0, 1.0)
+    k = np.nan_to_num(k)  # no ground, no shadow
+    colour[v0:v1, u0:u1] *= (1.0 - light.shadow_darkness * k)[..., None].astype(np.float32)
+
+
+def render_camera(
+    ground: GroundRaster,
+    boxes: np.ndarray,
+    classes: list[str],
+    K: np.ndarray,
+    cam_to_world: np.ndarray,
+    width: int,
+    height: int,
+    **options,
+) -> np.ndarray:
+    """Render one camera image.
+
+    ground: the world's ground raster; boxes: (N, 7) world frame x, y, z_centre, l, w, h [m], yaw [rad]
+    (counter-clockwise from +x; extra columns such as velocities are ignored); classes: N nuScenes category
+    names ("vehicle.car", "human.pedestrian.adult", ...) or detection-class names; K: (3, 3) intrinsics for
+    this width / height; cam_to_world: (4, 4), nuScenes camera convention (x right, y down, z forward).
+    options: instance_ids (N stable ids: per-instance shade), lighting (`Lighting`), near [m], shadows (bool).
+    Returns the (height, width, 3) uint8 RGB image.
+    """
+    return render_layers(ground, boxes, classes, K, cam_to_world, width, height, **options).image
