@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from eval.config import EvalConfig
 from safety.config import FilterConfig
 from vad.data.config import DataConfig
+from vad.infer.config import PredictConfig
 from vad.losses.config import LossConfig
 from vad.model.config import ModelConfig
 from vad.synth.config import SynthConfig
@@ -25,5 +26,6 @@ class Config:
     model: ModelConfig = field(default_factory=ModelConfig)
     loss: LossConfig = field(default_factory=LossConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
+    predict: PredictConfig = field(default_factory=PredictConfig)
     filter: FilterConfig = field(default_factory=FilterConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)

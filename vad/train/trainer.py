@@ -86,7 +86,7 @@ class Trainer:
         self.run_dir = Path(run_dir)
         self.progress = progress and self.info.is_main
         torch.manual_seed(cfg.seed)
-        data_dir = Path(data_dir)
+        data_dir = self.data_dir = Path(data_dir)
         if not (data_dir / "manifest.json").is_file():
             raise TrainingError(f"{data_dir}: no records here (manifest.json missing); run `vad data convert`")
         self.dataset = RecordDataset(data_dir, cfg.train.split, cfg.data, train=True)
@@ -177,8 +177,7 @@ class Trainer:
         epoch, skip = divmod(self.step, per_epoch)
         while True:
             self.sampler.set_epoch(epoch, skip)
-            for batch in self.loader:
-                yield batch
+            yield from self.loader
             epoch, skip = epoch + 1, 0
 
     def train_step(self, batch) -> dict[str, float]:
@@ -265,7 +264,7 @@ class Trainer:
         if not self.info.is_main:
             barrier(self.info)
             return
-        metrics = validate(self.model, self.cfg, self.dataset.records_dir, self.info.device)
+        metrics = validate(self.model, self.cfg, self.data_dir, self.info.device)
         barrier(self.info)
         if not metrics:
             return
