@@ -1,0 +1,50 @@
+"""`vad bench model --config FILE [--json]`: VAD inference latency per module and frames per second."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--device", default="auto", help="auto (cuda if present), cpu or cuda")
+    p.add_argument("--batch", type=int, default=1)
+    p.add_argument("--warmup", type=int, default=2)
+    p.add_argument("--iters", type=int, default=5)
+    p.add_argument("--threads", type=int, default=0, help="CPU threads (0 = torch's default)")
+    p.add_argument("--fp32", action="store_true", help="no bf16 autocast on CUDA")
+    p.add_argument("--json", action="store_true", help="machine-readable JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    import torch
+
+    from vad.config import resolve_config
+    from vad.model.benchmark import bench_model
+    from vad.model.build import build_model
+    from vad.model.summary import device_for
+
+    if args.batch < 1 or args.iters < 1 or args.warmup < 0:
+        raise SystemExit("vad bench model: --batch and --iters must be >= 1, --warmup >= 0")
+    if args.threads > 0:
+        torch.set_num_threads(args.threads)
+    cfg = resolve_config(args.config, args.set)
+    torch.manual_seed(cfg.seed)
+    device = device_for(args.device)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise SystemExit("vad bench model: --device cuda, but no CUDA device is available")
+    model = build_model(cfg).to(device)
+    res = bench_model(model, cfg.data.image_size, args.batch, args.warmup, args.iters, bf16=False if args.fp32 else None)
+    if args.json:
+        print(json.dumps({"config": cfg.name, **dataclasses.asdict(res)}, indent=2))
+        return 0
+    w, h = cfg.data.image_size
+    print(f"VAD '{cfg.name}' on {res.device}, {res.dtype}, batch {res.batch}, 6 x {w}x{h}, median of {res.iters}")
+    labels = {"backbone": "backbone", "bev_encoder": "BEV encoder", "agent_head": "agent (detection)",
+              "map_head": "map", "motion_head": "motion", "planning_head": "planning"}
+    for n, ms in res.module_ms.items():
+        print(f"  {labels[n]:<20}{ms:>10.1f} ms")
+    print(f"  {'total':<20}{res.total_ms:>10.1f} ms   {res.fps:.2f} FPS")
+    return 0
