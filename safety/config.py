@@ -1,7 +1,13 @@
-"""Settings of the safety filter. Pure dataclass: `safety` never imports torch or `vad`."""
+"""Settings of the safety filter; also the `[filter]` section of the project config.
+
+Pure dataclass of plain types (bool / int / float / str / tuples / Literal) so that TOML presets and
+`--set filter.key=value` can override every field. `safety` never imports torch or `vad`.
+Thresholds default to the paper's (VAD: 3.0 m / 1.5 m agent gaps, 1.0 m boundary, 2.0 m divider radius).
+"""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -9,3 +15,81 @@ from typing import Literal
 @dataclass(frozen=True)
 class FilterConfig:
     backend: Literal["qp", "nlp"] = "qp"
+
+    # --- which constraints are enforced (each can be switched off) ---------------------------------
+    agents: bool = True
+    boundary: bool = True
+    direction: bool = True
+    kinematics: bool = True
+
+    # --- ego-agent -----------------------------------------------------------------------------------
+    agent_score_threshold: float = 0.5  # agents below this confidence are ignored
+    agent_front_margin: float = 3.0  # [m] footprint inflation at front and back
+    agent_side_margin: float = 1.5  # [m] footprint inflation on each side
+    # "footprint": inflated oriented footprint vs the agent's oriented box (default, collision-free);
+    # "centre": the VAD code's rule, centre-to-centre gaps on the ego t0 axes (|dx| >= front, |dy| >= side)
+    agent_rule: Literal["footprint", "centre"] = "footprint"
+    multimodal: bool = False  # False: the most probable mode only; True: every mode with prob >= below
+    mode_prob_threshold: float = 0.2
+    static_motion: float = 0.2  # [m] per step: below this an agent keeps its box yaw (no heading from motion)
+
+    # --- ego-boundary / ego-lane direction -------------------------------------------------------------
+    map_score_threshold: float = 0.5
+    boundary_margin: float = 1.0  # [m] footprint-to-boundary distance
+    divider_radius: float = 2.0  # [m] dividers this close to the footprint constrain the heading
+    max_heading_error: float = math.radians(30.0)  # [rad], modulo pi
+
+    # --- kinematics ----------------------------------------------------------------------------------
+    max_speed: float = 20.0  # [m/s]
+    min_accel: float = -6.0  # [m/s^2]
+    max_accel: float = 3.0  # [m/s^2]
+    max_jerk: float = 10.0  # [m/s^3]
+    max_curvature: float = 0.25  # [1/m]
+    max_lat_accel: float = 4.0  # [m/s^2]
+
+    # --- real traffic: the t0 barrier rule -------------------------------------------------------------
+    # A clearance short of its threshold at t0 must satisfy h(t) >= h(0) * (1 - barrier_rate)^t (t in steps):
+    # 0 = never worse; > 0 also demands recovery toward the threshold at that geometric rate.
+    t0_relaxation: bool = True
+    barrier_rate: float = 0.0
+
+    # --- objective -----------------------------------------------------------------------------------
+    step_weights: tuple[float, ...] = ()  # per-step weights on |p_t - raw_t|^2; () = all 1.0
+    smooth_weight: float = 1.0  # weight on the second difference of the deviation (p - raw)
+    slack_weight: float = 1e4  # linear price of a unit constraint violation (1e3-1e4 works; 1e2 is too low)
+
+    # --- solver --------------------------------------------------------------------------------------
+    sqp_iterations: int = 4  # linearise / solve rounds (QP) and outer rounds around IPOPT (NLP)
+    substeps: int = 2  # poses per interval checked by the solver (anti-tunnelling)
+    verify_substeps: int = 4  # poses per interval checked by the verifier
+    max_agent_tracks: int = 12  # capacity: agent tracks (agent x mode) in the problem, nearest first
+    max_boundaries: int = 4  # capacity: boundary polylines per pose, nearest first
+    max_dividers: int = 2  # capacity: dividers per step, nearest first
+    prefilter_distance: float = 6.0  # [m] beyond the thresholds: farther agents / map elements are dropped
+    resample_spacing: float = 0.25  # [m] map polylines resampled to this spacing for the solver
+    solver_buffer: float = 0.03  # [m] (and [rad]) added to every threshold inside the solver
+    tolerance: float = 1e-3  # [m] / [rad] verifier tolerance on every limit
+    osqp_eps: float = 1e-5
+    osqp_max_iter: int = 4000
+    nlp_max_iter: int = 200
+
+    # --- fallback ------------------------------------------------------------------------------------
+    fallback_decel: float = 6.0  # [m/s^2] emergency braking along the raw path
+
+    def __post_init__(self) -> None:
+        if self.backend not in ("qp", "nlp"):
+            raise ValueError(f"filter.backend = {self.backend!r}; valid choices: 'qp', 'nlp'")
+        if self.agent_rule not in ("footprint", "centre"):
+            raise ValueError(f"filter.agent_rule = {self.agent_rule!r}; valid choices: 'footprint', 'centre'")
+        for name in ("sqp_iterations", "substeps", "verify_substeps", "max_agent_tracks", "max_boundaries",
+                     "max_dividers"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"filter.{name} must be >= 1, got {getattr(self, name)}")
+        if not 0.0 <= self.barrier_rate < 1.0:
+            raise ValueError(f"filter.barrier_rate must be in [0, 1), got {self.barrier_rate}")
+        if self.min_accel >= 0 or self.max_accel <= 0:
+            raise ValueError("filter.min_accel must be < 0 < filter.max_accel")
+        if self.resample_spacing <= 0:
+            raise ValueError("filter.resample_spacing must be > 0")
+        if any(w < 0 for w in self.step_weights):
+            raise ValueError("filter.step_weights must be >= 0")

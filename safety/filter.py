@@ -1,0 +1,100 @@
+"""`SafetyFilter`: the wrapper that validates, short-cuts, times, verifies and falls back; backends only solve.
+
+For one plan:
+1. invalid input (NaN, shapes, absurd numbers) -> `invalid_input`, the raw plan, a message naming the field;
+2. the raw plan passes the verifier -> `unchanged`, bit for bit;
+3. the backend solves; its plan passes the verifier (safety.check) -> `solved`;
+4. otherwise the minimum-violation plan -> `relaxed`, unless the solver failed or its plan makes the real
+   footprint touch an agent where emergency braking along the raw path does not -> `fallback`.
+Never raises: an unexpected error inside a backend also ends in `fallback`, with its message.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable
+
+import numpy as np
+
+from safety.backend import Backend, make_backend
+from safety.check import Verification, verify
+from safety.config import FilterConfig
+from safety.fallback import braking_plan
+from safety.input import FilterInput
+from safety.poses import trajectory
+from safety.prepare import prepare
+from safety.result import FilterResult, FilterStatus, Margins
+from safety.tracks import agent_tracks
+from safety.validate import validate_input
+
+UNKNOWN = Margins(math.nan, math.nan, math.nan, math.nan)
+
+
+def _violation(v: Verification, tol: float) -> float:
+    """How badly a verified plan breaks the rules, for choosing between candidates (0 = passes)."""
+    return 0.0 if v.ok else 1.0 + len(v.failures)
+
+
+class SafetyFilter:
+    def __init__(self, config: FilterConfig | None = None, backend: Backend | None = None):
+        self.config = config or FilterConfig()
+        self.backend = backend or make_backend(self.config.backend, self.config)
+
+    def filter(self, inp: FilterInput) -> FilterResult:
+        start = time.perf_counter()
+        cfg = self.config
+        name = self.backend.name
+        token = getattr(inp, "token", "")
+        msg = validate_input(inp)
+        if msg is not None:
+            try:
+                traj = trajectory(np.asarray(inp.plan, np.float64).reshape(-1, 2), float(inp.dt))
+            except (TypeError, ValueError, ZeroDivisionError, AttributeError):
+                traj = np.zeros((0, 4))
+            return FilterResult(str(token), name, FilterStatus.INVALID_INPUT, traj, False,
+                                1e3 * (time.perf_counter() - start), 0, UNKNOWN, UNKNOWN, False, msg)
+        raw = np.asarray(inp.plan, np.float64)
+        tracks = agent_tracks(inp, cfg)
+        raw_v = verify(inp, raw, cfg, tracks)
+        if raw_v.ok:
+            return FilterResult(inp.token, name, FilterStatus.UNCHANGED, trajectory(inp.plan, inp.dt), False,
+                                1e3 * (time.perf_counter() - start), 0, raw_v.margins, raw_v.margins,
+                                raw_v.kinematics_ok, "")
+        iterations, note = 0, ""
+        candidate, cand_v = None, None
+        try:
+            prep = prepare(inp, cfg, tracks)
+            out = self.backend.solve(prep, cfg)
+            iterations = out.iterations
+            note = out.message
+            if out.converged and np.all(np.isfinite(out.plan)):
+                candidate = out.plan
+                cand_v = verify(inp, candidate, cfg, tracks)
+        except Exception as e:  # never raise: a backend failure becomes a fallback
+            note = f"{type(e).__name__}: {e}"
+        if cand_v is not None and cand_v.ok:
+            return self._result(inp, FilterStatus.SOLVED, candidate, cand_v, raw_v, iterations, "", start)
+        brake = braking_plan(raw, inp.dt, inp.ego.speed, cfg.fallback_decel)
+        brake_v = verify(inp, brake, cfg, tracks)
+        use_brake = cand_v is None or (cand_v.margins.collision < -cfg.tolerance <= brake_v.margins.collision)
+        if use_brake:
+            why = note or "solver plan collides; braking does not"
+            return self._result(inp, FilterStatus.FALLBACK, brake, brake_v, raw_v, iterations, why, start)
+        return self._result(inp, FilterStatus.RELAXED, candidate, cand_v, raw_v, iterations,
+                            "; ".join(cand_v.failures), start)
+
+    def _result(self, inp, status, plan, v: Verification, raw_v: Verification, iterations, message, start
+                ) -> FilterResult:
+        return FilterResult(inp.token, self.backend.name, status, trajectory(plan, inp.dt), True,
+                            1e3 * (time.perf_counter() - start), iterations, raw_v.margins, v.margins,
+                            v.kinematics_ok, message)
+
+    def filter_batch(self, inputs: Iterable[FilterInput], progress: bool = False) -> list[FilterResult]:
+        """Filter many plans with the same (warm) backend; `progress` shows a tqdm bar."""
+        items = list(inputs)
+        if progress:
+            from tqdm import tqdm
+
+            items = tqdm(items, desc=f"filter ({self.backend.name})", unit="plan")
+        return [self.filter(x) for x in items]

@@ -1,0 +1,237 @@
+"""The constraint rows of one solver round, built around the current iterate (the raw plan first).
+
+Separation rows (agents and boundaries) share one form, with the ego pose at sub-step alpha of interval t:
+    g = a . (pos + r u) - h_E(a, u) - o >= 0,   pos = (1 - alpha) p_{t-1} + alpha p_t,   u = heading of pose t
+a: unit separating direction (from the obstacle towards the ego), o: the obstacle's support plus the
+required clearance (threshold or t0 barrier bound, plus the solver buffer), h_E: the ego box half-extent
+along a (inflated box for the agent rule, the real box for the real-footprint and boundary rows).
+The QP freezes u at the iterate (linear in p); the NLP keeps u = f(p). Direction rows require the segment
+p_t - p_{t-1} to lie in the cone of half-angle alpha_max around the divider direction d (linear, exact).
+Row slots are fixed (capacity x T x S), so the solvers keep one structure and only update numbers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from safety.check import barrier_bound
+from safety.poses import STATIONARY, segments
+from safety.prepare import Prepared
+from safety.separation import box_separation, half_extent, point_separation
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Fixed sizes of one problem structure."""
+
+    horizon: int  # T
+    substeps: int  # S
+    agent_slots: int
+    boundary_slots: int
+    divider_slots: int
+
+    @property
+    def sep_rows(self) -> int:
+        return (self.agent_slots + self.boundary_slots) * self.horizon * self.substeps
+
+    @property
+    def dir_rows(self) -> int:
+        return self.divider_slots * self.horizon
+
+    def row_steps(self) -> tuple[np.ndarray, np.ndarray]:
+        """(sep_rows,) step index t (0-based pose t+1) and sub-step fraction alpha of each separation row."""
+        T, S = self.horizon, self.substeps
+        t = np.repeat(np.arange(T), S)
+        alpha = np.tile(np.arange(1, S + 1) / S, T)
+        slots = self.agent_slots + self.boundary_slots
+        return np.tile(t, slots), np.tile(alpha, slots)
+
+
+@dataclass(frozen=True)
+class Rows:
+    sep_a: np.ndarray  # (R, 2) unit direction
+    sep_o: np.ndarray  # (R,) [m] offset
+    sep_hl: np.ndarray  # (R,) [m] ego half-length of the box this row uses
+    sep_hw: np.ndarray  # (R,) [m] ego half-width
+    sep_rot: np.ndarray  # (R,) bool: the ego box turns with the heading (False: fixed t0 axes, centre rule)
+    sep_on: np.ndarray  # (R,) bool
+    dir_d: np.ndarray  # (D, 2) unit divider direction, aligned with the iterate's heading
+    dir_tan: np.ndarray  # (D,) tan of the allowed heading error
+    dir_on: np.ndarray  # (D,) bool
+    heading: np.ndarray  # (T, 2) unit heading of the iterate's poses (held while stopped)
+
+
+def iterate_headings(plan: np.ndarray) -> np.ndarray:
+    seg = segments(plan)
+    n = np.linalg.norm(seg, axis=1)
+    u = np.empty_like(seg)
+    prev = np.array([1.0, 0.0])
+    for t in range(len(seg)):
+        prev = seg[t] / n[t] if n[t] >= STATIONARY else prev
+        u[t] = prev
+    return u
+
+
+def _poses(plan: np.ndarray, u: np.ndarray, S: int, r: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    prev = np.vstack([np.zeros((1, 2)), plan[:-1]])
+    alpha = np.arange(1, S + 1) / S
+    pos = prev[:, None] + alpha[None, :, None] * (plan - prev)[:, None]  # (T, S, 2)
+    yaw = np.repeat(np.arctan2(u[:, 1], u[:, 0])[:, None], S, 1)
+    ctr = pos + r * u[:, None, :]
+    return pos, ctr, yaw
+
+
+def _consistent_axes(value: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """Where a pose already overlaps (value < 0), keep the axis of the last separated pose before it.
+
+    Linearising an overlap on its own shallowest axis can ask a plan that drove through a stopped car to
+    be behind it at one step and ahead of it at the next; the side the ego approached from is consistent.
+    value (A, T, S), axis (A, T, S, 2).
+    """
+    A = value.shape[0]
+    v = value.reshape(A, -1)
+    ax = axis.reshape(A, -1, 2).copy()
+    for a in range(A):
+        last = None
+        for p in range(v.shape[1]):
+            if v[a, p] >= 0.0:
+                last = ax[a, p]
+            elif last is not None:
+                ax[a, p] = last
+    return ax.reshape(axis.shape)
+
+
+def _along(axis, ce, ye, hle, hwe, co, yo, hlo, hwo) -> np.ndarray:
+    """Separation of the boxes along a given unit axis (oriented towards the ego)."""
+    return (axis * (ce - co)).sum(-1) - half_extent(axis, ye, hle, hwe) - half_extent(axis, yo, hlo, hwo)
+
+
+def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
+    inp = prep.inp
+    ego = inp.ego
+    T, S = layout.horizon, layout.substeps
+    u = iterate_headings(plan)
+    pos, ctr, yaw = _poses(plan, u, S, ego.rear_axle_to_center)
+    times = np.arange(T)[:, None] + (np.arange(1, S + 1) / S)[None]  # (T, S) steps since t0
+    hl, hw = ego.length / 2, ego.width / 2
+    buf = cfg.solver_buffer
+
+    # --- agents: per slot the track, per row the tighter of the inflated (barrier) and the real box ---
+    Ca = layout.agent_slots
+    a_a = np.zeros((Ca, T, S, 2))
+    a_o = np.zeros((Ca, T, S))
+    a_hl = np.full((Ca, T, S), hl)
+    a_hw = np.full((Ca, T, S), hw)
+    a_rot = np.ones((Ca, T, S), bool)
+    a_on = np.zeros((Ca, T, S), bool)
+    tr = prep.tracks
+    if cfg.agents and len(tr):
+        prev, nxt = tr.centers[:, :-1], tr.centers[:, 1:]
+        alpha = np.arange(1, S + 1) / S
+        ac = prev[:, :, None] + alpha[None, None, :, None] * (nxt - prev)[:, :, None]  # (A, T, S, 2)
+        ay = np.repeat(tr.yaws[:, 1:, None], S, 2)
+        ahl = np.broadcast_to(tr.sizes[:, 0, None, None] / 2, ay.shape)
+        ahw = np.broadcast_to(tr.sizes[:, 1, None, None] / 2, ay.shape)
+        ect = np.broadcast_to(ctr, ac.shape)
+        eyw = np.broadcast_to(yaw, ay.shape)
+        real, real_ax = box_separation(ect, eyw, hl, hw, ac, ay, ahl, ahw)
+        if cfg.agent_rule == "centre":
+            infl, infl_ax = box_separation(ect, np.zeros_like(eyw), cfg.agent_front_margin, cfg.agent_side_margin,
+                                           ac, np.zeros_like(ay), 0.0 * ahl, 0.0 * ahw)
+            ihl, ihw, irot = cfg.agent_front_margin, cfg.agent_side_margin, False
+        else:
+            infl, infl_ax = box_separation(ect, eyw, hl + cfg.agent_front_margin, hw + cfg.agent_side_margin,
+                                           ac, ay, ahl, ahw)
+            ihl, ihw, irot = hl + cfg.agent_front_margin, hw + cfg.agent_side_margin, True
+        real_ax = _consistent_axes(real, real_ax)
+        infl_ax = _consistent_axes(infl, infl_ax)
+        real = _along(real_ax, ect, eyw, hl, hw, ac, ay, ahl, ahw)
+        if cfg.agent_rule == "centre":
+            infl = _along(infl_ax, ect, np.zeros_like(eyw), cfg.agent_front_margin, cfg.agent_side_margin, ac,
+                          ay, 0.0 * ahl, 0.0 * ahw)
+        else:
+            infl = _along(infl_ax, ect, eyw, hl + cfg.agent_front_margin, hw + cfg.agent_side_margin, ac, ay,
+                          ahl, ahw)
+        bound = barrier_bound(prep.h0_inflated[:, None, None], times[None], cfg)
+        use_real = (real - buf) < (infl - bound)
+        slack = np.where(use_real, real - buf, infl - bound)
+        order = np.argsort(slack.reshape(len(tr), -1).min(1))[:Ca]
+        k = len(order)
+        ur, ax = use_real[order], np.where(use_real[order, ..., None], real_ax[order], infl_ax[order])
+        need = np.where(ur, buf, bound[order] + buf)
+        ah = half_extent(ax, ay[order], ahl[order], ahw[order])
+        if cfg.agent_rule == "centre":
+            ah = np.where(ur, ah, 0.0)
+        a_a[:k] = ax
+        a_o[:k] = (ax * ac[order]).sum(-1) + ah + need
+        a_hl[:k] = np.where(ur, hl, ihl)
+        a_hw[:k] = np.where(ur, hw, ihw)
+        a_rot[:k] = np.where(ur, True, irot)
+        a_on[:k] = True
+
+    # --- boundaries: per pose the nearest polylines' nearest points ---
+    Cb = layout.boundary_slots
+    b_a = np.zeros((Cb, T, S, 2))
+    b_o = np.zeros((Cb, T, S))
+    b_on = np.zeros((Cb, T, S), bool)
+    mp = prep.boundaries
+    if cfg.boundary and mp.count:
+        d, g = point_separation(ctr[:, :, None], yaw[:, :, None], hl, hw, mp.points[None, None])  # (T, S, N)
+        per = np.full((T, S, mp.count), np.inf)
+        best = np.zeros((T, S, mp.count), int)
+        order = np.argsort(d, axis=-1)
+        for e in range(mp.count):  # nearest point of each polyline
+            m = mp.element == e
+            idx = np.flatnonzero(m)
+            j = np.argmin(d[..., idx], axis=-1)
+            best[..., e] = idx[j]
+            per[..., e] = np.take_along_axis(d[..., idx], j[..., None], -1)[..., 0]
+        del order
+        bound = barrier_bound(mp.h0[None, None, :], times[..., None], cfg)  # (T, S, E)
+        rank = np.argsort(per - bound, axis=-1)[..., :Cb]  # (T, S, k)
+        k = rank.shape[-1]
+        pts_idx = np.take_along_axis(best, rank, -1)  # (T, S, k)
+        q = mp.points[pts_idx]  # (T, S, k, 2)
+        gg = np.take_along_axis(g, pts_idx[..., None].repeat(2, -1), -2)  # (T, S, k, 2) towards the ego
+        need = cfg.boundary_margin + np.take_along_axis(bound, rank, -1) + buf
+        b_a[:k] = np.moveaxis(gg, 2, 0)
+        b_o[:k] = np.moveaxis((gg * q).sum(-1) + need, 2, 0)
+        b_on[:k] = True
+
+    # --- direction: dividers near the poses of each interval ---
+    Cd = layout.divider_slots
+    dir_d = np.zeros((Cd, T, 2))
+    dir_tan = np.zeros((Cd, T))
+    dir_on = np.zeros((Cd, T), bool)
+    dv = prep.dividers
+    if cfg.direction and dv.count:
+        d, _ = point_separation(ctr[:, :, None], yaw[:, :, None], hl, hw, dv.points[None, None])  # (T, S, N)
+        dmin = d.min(1)  # (T, N) over the interval's sub-steps
+        bound = barrier_bound(prep.h0_direction if np.isfinite(prep.h0_direction) else 0.0,
+                              np.arange(1, T + 1), cfg)
+        allowed = cfg.max_heading_error - np.broadcast_to(bound, (T,)) - buf
+        for t in range(T):
+            per = np.full(dv.count, np.inf)
+            arg = np.zeros(dv.count, int)
+            for e in range(dv.count):
+                idx = np.flatnonzero(dv.element == e)
+                j = int(np.argmin(dmin[t, idx]))
+                per[e], arg[e] = dmin[t, idx[j]], idx[j]
+            cand = np.argsort(per)[:Cd]
+            for s_, e in enumerate(cand):
+                if per[e] > cfg.divider_radius + 0.5 or allowed[t] >= np.pi / 2 - 1e-3:
+                    continue
+                tan = dv.tangents[arg[e]]
+                if tan @ u[t] < 0:
+                    tan = -tan
+                dir_d[s_, t] = tan
+                dir_tan[s_, t] = np.tan(max(allowed[t], 0.0))
+                dir_on[s_, t] = True
+
+    cat = lambda x, y: np.concatenate([x.reshape(-1, *x.shape[3:]), y.reshape(-1, *y.shape[3:])])  # noqa: E731
+    return Rows(sep_a=cat(a_a, b_a), sep_o=cat(a_o, b_o), sep_hl=cat(a_hl, np.full((Cb, T, S), hl)),
+                sep_hw=cat(a_hw, np.full((Cb, T, S), hw)), sep_rot=cat(a_rot, np.ones((Cb, T, S), bool)),
+                sep_on=cat(a_on, b_on), dir_d=dir_d.reshape(-1, 2), dir_tan=dir_tan.reshape(-1),
+                dir_on=dir_on.reshape(-1), heading=u)

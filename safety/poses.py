@@ -1,0 +1,71 @@
+"""Poses along a plan: headings from the direction of motion, speeds, and the sub-step poses between steps.
+
+Convention (shared by the verifier and both backends): waypoint t is the rear axle at time t*dt; the
+heading of pose t is the direction of the segment p_{t-1} -> p_t (p_0 = origin, heading 0 at t0), held from
+the previous pose where the segment is shorter than `STATIONARY` (the car is stopped); the speed of pose t
+is |p_t - p_{t-1}| / dt. Between waypoints the rear axle moves on the segment with the heading of pose t.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+STATIONARY = 0.05  # [m] per step: shorter segments keep the previous heading
+
+
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """To (-pi, pi]."""
+    return np.pi - np.mod(np.pi - np.asarray(a, np.float64), 2 * np.pi)
+
+
+def segments(plan: np.ndarray) -> np.ndarray:
+    """(T, 2) [m] p_t - p_{t-1}, with p_0 the origin."""
+    plan = np.asarray(plan, np.float64)
+    return np.diff(np.vstack([np.zeros((1, 2)), plan]), axis=0)
+
+
+def headings(plan: np.ndarray, yaw0: float = 0.0) -> np.ndarray:
+    """(T,) [rad] heading of each pose (direction of motion, held while stopped)."""
+    seg = segments(plan)
+    length = np.linalg.norm(seg, axis=1)
+    raw = np.arctan2(seg[:, 1], seg[:, 0])
+    yaw = np.empty(len(seg))
+    prev = yaw0
+    for t in range(len(seg)):
+        prev = raw[t] if length[t] >= STATIONARY else prev
+        yaw[t] = prev
+    return yaw
+
+
+def trajectory(plan: np.ndarray, dt: float) -> np.ndarray:
+    """(T, 4) x [m], y [m], yaw [rad], speed [m/s] of a plan, exactly its own positions."""
+    plan = np.asarray(plan, np.float64)
+    speed = np.linalg.norm(segments(plan), axis=1) / dt
+    return np.column_stack([plan, headings(plan), speed])
+
+
+def substep_poses(plan: np.ndarray, yaw: np.ndarray, substeps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Poses at fractions (1..S)/S of every interval.
+
+    Returns positions (T, S, 2) [m], headings (T, S) [rad] (pose t's), times (T, S) [steps since t0].
+    """
+    plan = np.asarray(plan, np.float64)
+    prev = np.vstack([np.zeros((1, 2)), plan[:-1]])
+    alpha = np.arange(1, substeps + 1) / substeps  # (S,)
+    pos = prev[:, None, :] + alpha[None, :, None] * (plan - prev)[:, None, :]
+    yaws = np.repeat(np.asarray(yaw)[:, None], substeps, axis=1)
+    times = np.arange(len(plan))[:, None] + alpha[None, :]
+    return pos, yaws, times
+
+
+def box_corners(center: np.ndarray, yaw: np.ndarray, length: np.ndarray, width: np.ndarray) -> np.ndarray:
+    """(..., 4, 2) [m] corners of oriented boxes, counter-clockwise from front-left."""
+    center = np.asarray(center, np.float64)
+    c, s = np.cos(yaw), np.sin(yaw)
+    hl, hw = np.asarray(length) / 2.0, np.asarray(width) / 2.0
+    local = np.stack([np.stack([hl, hw], -1), np.stack([-hl, hw], -1),
+                      np.stack([-hl, -hw], -1), np.stack([hl, -hw], -1)], -2)  # (..., 4, 2)
+    local = np.broadcast_to(local, np.broadcast_shapes(local.shape, center.shape[:-1] + (4, 2)))
+    x = c[..., None] * local[..., 0] - s[..., None] * local[..., 1]
+    y = s[..., None] * local[..., 0] + c[..., None] * local[..., 1]
+    return np.stack([x, y], -1) + center[..., None, :]

@@ -1,0 +1,123 @@
+"""Per-scene preparation shared by the backends: agent tracks and map points near the plan, t0 clearances.
+
+Pre-filtering keeps the problem's active set small (a standard trick): agent tracks whose box never comes
+within `prefilter_distance` of the inflated footprint along the raw plan, and map points farther than that
+from the footprint, are dropped before any linearisation. Map polylines are resampled to
+`resample_spacing`, so point distances overestimate the true polyline distance by at most
+spacing^2 / (8 * distance) (< 1 cm at 1 m for 0.25 m), which the solver buffer covers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from safety.input import BOUNDARY, DIVIDER, FilterInput
+from safety.separation import box_separation, point_separation
+from safety.tracks import Tracks, agent_tracks
+
+
+@dataclass(frozen=True)
+class MapPoints:
+    points: np.ndarray  # (N, 2) [m]
+    tangents: np.ndarray  # (N, 2) unit direction of the polyline at each point
+    element: np.ndarray  # (N,) index of the polyline (0..E-1 among those kept)
+    h0: np.ndarray  # (E,) t0 clearance per polyline: boundary distance minus margin [m]; divider unused
+    count: int  # E
+
+
+@dataclass(frozen=True)
+class Prepared:
+    inp: FilterInput
+    tracks: Tracks  # kept tracks, nearest first
+    h0_inflated: np.ndarray  # (A,) t0 SAT clearance of the inflated footprint (or the centre rule) [m]
+    boundaries: MapPoints
+    dividers: MapPoints
+    h0_direction: float  # t0 heading margin [rad] (inf where no divider is near)
+
+
+def _resample(points: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    seg = np.diff(points, axis=0)
+    length = np.linalg.norm(seg, axis=1)
+    keep = length > 1e-9
+    seg, length = seg[keep], length[keep]
+    pts = np.vstack([points[:1], points[1:][keep]])
+    s = np.concatenate([[0.0], np.cumsum(length)])
+    n = max(int(np.ceil(s[-1] / spacing)), 1)
+    q = np.linspace(0.0, s[-1], n + 1)
+    out = np.stack([np.interp(q, s, pts[:, 0]), np.interp(q, s, pts[:, 1])], 1)
+    idx = np.clip(np.searchsorted(s, q, side="right") - 1, 0, len(seg) - 1)
+    return out, seg[idx] / length[idx, None]
+
+
+def _ego_pose_points(inp: FilterInput) -> np.ndarray:
+    """(T+1, 2) footprint centres along the raw plan (heading from the motion), t0 first."""
+    from safety.poses import headings
+
+    yaw = np.concatenate([[0.0], headings(inp.plan)])
+    pos = np.vstack([np.zeros((1, 2)), inp.plan])
+    return pos + inp.ego.rear_axle_to_center * np.stack([np.cos(yaw), np.sin(yaw)], 1)
+
+
+def _map_points(inp: FilterInput, label: int, cfg, centres: np.ndarray, reach: float,
+                ego_box: tuple[float, float], threshold: float) -> MapPoints:
+    pts, tans, elem, h0 = [], [], [], []
+    e = 0
+    for p, lab, s in zip(inp.map_points, inp.map_labels, inp.map_scores):
+        if lab != label or s < cfg.map_score_threshold:
+            continue
+        q, t = _resample(np.asarray(p, np.float64), cfg.resample_spacing)
+        d = np.linalg.norm(q[:, None] - centres[None], axis=-1).min(1)
+        near = d <= reach
+        if not near.any():
+            continue
+        d0, _ = point_separation(np.array([inp.ego.rear_axle_to_center, 0.0]), np.zeros(1), *ego_box, q)
+        h0.append(float(d0.min()) - threshold)
+        pts.append(q[near])
+        tans.append(t[near])
+        elem.append(np.full(int(near.sum()), e))
+        e += 1
+    if not pts:
+        return MapPoints(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, int), np.zeros(0), 0)
+    return MapPoints(np.vstack(pts), np.vstack(tans), np.concatenate(elem), np.asarray(h0), e)
+
+
+def prepare(inp: FilterInput, cfg, tracks: Tracks | None = None) -> Prepared:
+    ego = inp.ego
+    centres = _ego_pose_points(inp)  # (T+1, 2)
+    half_diag = 0.5 * np.hypot(ego.length, ego.width)
+    tracks = agent_tracks(inp, cfg) if tracks is None else tracks
+    h0 = np.zeros(0)
+    if len(tracks):
+        r_inf = 0.5 * np.hypot(ego.length + 2 * cfg.agent_front_margin, ego.width + 2 * cfg.agent_side_margin)
+        r_ag = 0.5 * np.hypot(tracks.sizes[:, 0], tracks.sizes[:, 1])
+        gap = np.linalg.norm(tracks.centers - centres[None], axis=-1).min(1) - r_inf - r_ag
+        order = np.argsort(gap)
+        order = order[gap[order] <= cfg.prefilter_distance]
+        tracks = tracks.subset(order)
+        c0 = np.array([ego.rear_axle_to_center, 0.0])
+        if cfg.agent_rule == "centre":
+            d = tracks.centers[:, 0] - c0
+            h0 = np.maximum(np.abs(d[:, 0]) - cfg.agent_front_margin, np.abs(d[:, 1]) - cfg.agent_side_margin)
+        else:
+            h0, _ = box_separation(np.broadcast_to(c0, (len(tracks), 2)), np.zeros(len(tracks)),
+                                   ego.length / 2 + cfg.agent_front_margin, ego.width / 2 + cfg.agent_side_margin,
+                                   tracks.centers[:, 0], tracks.yaws[:, 0], tracks.sizes[:, 0] / 2,
+                                   tracks.sizes[:, 1] / 2)
+    box = (ego.length / 2, ego.width / 2)
+    bnd = _map_points(inp, BOUNDARY, cfg, centres, half_diag + cfg.boundary_margin + cfg.prefilter_distance, box,
+                      cfg.boundary_margin)
+    div = _map_points(inp, DIVIDER, cfg, centres, half_diag + cfg.divider_radius + cfg.prefilter_distance, box, 0.0)
+    h0_dir = np.inf
+    if div.count:
+        d0, _ = point_separation(np.array([ego.rear_axle_to_center, 0.0]), np.zeros(1), *box, div.points)
+        near = d0 <= cfg.divider_radius
+        if near.any():
+            ang = np.arctan2(div.tangents[near, 1], div.tangents[near, 0])
+            err = np.abs(np.pi - np.mod(np.pi - ang, 2 * np.pi))
+            err = np.minimum(err, np.pi - err)
+            per_elem = np.full(div.count, np.inf)
+            np.minimum.at(per_elem, div.element[near], np.where(d0[near] <= cfg.divider_radius, err, np.inf))
+            h0_dir = float(cfg.max_heading_error - per_elem[np.isfinite(per_elem)].max())
+    return Prepared(inp, tracks, np.asarray(h0, np.float64), bnd, div, h0_dir)

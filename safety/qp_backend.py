@@ -1,0 +1,155 @@
+"""The QP backend: sequential QP with OSQP, one problem structure per (horizon, capacity), then updates.
+
+Variables x = [z (2T positions), s (m slacks)]; every constraint row reads A_z z + s >= l with s >= 0 and
+the slack priced linearly at `slack_weight` (minimum-violation when nothing is feasible). A_z is kept dense
+over the 2T position columns so its sparsity pattern never changes: each round only `update(q, l, Ax)`
+and a warm start from the previous round. Rounds: linearise at the raw plan, then at each solution, until
+the plan moves less than 1 mm or `sqp_iterations` are spent.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+from safety.backend import SolveOutput
+from safety.kinematic_rows import ROWS_PER_STEP, kinematic_rows
+from safety.linearize import Layout, Rows, linearize
+from safety.objective import cost_matrix, difference_matrix
+from safety.prepare import Prepared
+from safety.separation import half_extent
+
+OK_STATUS = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
+
+
+CAPACITY_STEPS = (2, 4, 8, 16, 32, 64)  # agent-track capacities of the cached structures
+
+
+def layout_for(T: int, prep: Prepared, cfg) -> Layout:
+    """The structure for this scene: agent capacity rounded up to a cached step, capped by the config."""
+    need = min(len(prep.tracks), cfg.max_agent_tracks)
+    cap = next((c for c in CAPACITY_STEPS if c >= need), need)
+    cap = max(1, min(cap, cfg.max_agent_tracks))
+    return Layout(T, cfg.substeps, cap, cfg.max_boundaries, cfg.max_dividers)
+
+
+def constraint_rows(prep: Prepared, plan: np.ndarray, rows: Rows, layout: Layout, cfg
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Dense A_z (m, 2T) and l (m,) for one round."""
+    inp = prep.inp
+    T = layout.horizon
+    r = inp.ego.rear_axle_to_center
+    t_idx, alpha = layout.row_steps()
+    R = layout.sep_rows
+    A_sep = np.zeros((R, 2 * T))
+    a = rows.sep_a
+    rr = np.arange(R)
+    for k in range(2):
+        A_sep[rr, 2 * t_idx + k] = alpha * a[:, k]
+        has_prev = t_idx >= 1
+        A_sep[rr[has_prev], 2 * (t_idx[has_prev] - 1) + k] = (1 - alpha[has_prev]) * a[has_prev, k]
+    u = rows.heading[t_idx]  # (R, 2)
+    yaw = np.where(rows.sep_rot, np.arctan2(u[:, 1], u[:, 0]), 0.0)
+    l_sep = rows.sep_o + half_extent(a, yaw, rows.sep_hl, rows.sep_hw) - r * (a * u).sum(1)
+    A_sep[~rows.sep_on] = 0.0
+    l_sep = np.where(rows.sep_on, l_sep, -np.inf)
+    # direction cones in the segments
+    Dm = difference_matrix(T)
+    Dr = layout.dir_rows
+    C_dir = np.zeros((2 * Dr, 2 * T))
+    td = np.tile(np.arange(T), layout.divider_slots)
+    d = rows.dir_d
+    m = np.stack([-d[:, 1], d[:, 0]], 1)
+    for k in range(2):
+        C_dir[np.arange(Dr), 2 * td + k] = rows.dir_tan * d[:, k] - m[:, k]
+        C_dir[Dr + np.arange(Dr), 2 * td + k] = rows.dir_tan * d[:, k] + m[:, k]
+    on = np.concatenate([rows.dir_on, rows.dir_on])
+    C_dir[~on] = 0.0
+    l_dir = np.where(on, 0.0, -np.inf)
+    C_kin, l_kin = kinematic_rows(plan, rows.heading, inp.dt, inp.ego.speed, inp.ego.accel, cfg)
+    A = np.vstack([A_sep, np.vstack([C_dir, C_kin]) @ Dm])
+    return A, np.concatenate([l_sep, l_dir, l_kin])
+
+
+class _Problem:
+    """One OSQP structure for a layout, with (soft) or without (hard) slacks; numbers updated in place."""
+
+    def __init__(self, layout: Layout, cfg, soft: bool):
+        T = layout.horizon
+        self.m = layout.sep_rows + 2 * layout.dir_rows + ROWS_PER_STEP * T
+        self.nz = 2 * T
+        self.soft = soft
+        m, nz = self.m, self.nz
+        self.H = cost_matrix(T, cfg)
+        ns = m if soft else 0
+        blocks = [sp.csc_matrix(2 * self.H)] + ([sp.identity(m) * 1e-2] if soft else [])
+        self.P = sp.triu(sp.block_diag(blocks, format="csc"), format="csc")
+        # dense position block with an explicit full pattern (never changes), identity for the slacks
+        rows_z = np.tile(np.arange(m), nz)
+        cols_z = np.repeat(np.arange(nz), m)
+        Az = sp.csc_matrix((np.ones(m * nz), (rows_z, cols_z)), shape=(m + ns, nz))
+        if soft:
+            As = sp.vstack([sp.identity(m), sp.identity(m)], format="csc")
+            self.A = sp.hstack([Az, As], format="csc")
+        else:
+            self.A = Az
+        self.A.sort_indices()
+        self.slack_weight = cfg.slack_weight
+        self.solver = osqp.OSQP()
+        self.solver.setup(self.P, np.zeros(nz + ns), self.A, np.full(m + ns, -np.inf), np.full(m + ns, np.inf),
+                          eps_abs=cfg.osqp_eps, eps_rel=cfg.osqp_eps, max_iter=cfg.osqp_max_iter,
+                          polishing=True, verbose=False, warm_starting=True, check_termination=5)
+
+    def solve(self, raw: np.ndarray, A_z: np.ndarray, l_rows: np.ndarray):
+        m = self.m
+        q = -2.0 * self.H @ raw.reshape(-1)
+        l = np.maximum(l_rows, -1e20)
+        Ax = A_z.T.reshape(-1)  # CSC order: column by column
+        if self.soft:
+            q = np.concatenate([q, np.full(m, self.slack_weight)])
+            l = np.concatenate([l, np.zeros(m)])
+            Ax = np.concatenate([Ax, np.ones(2 * m)])
+        self.solver.update(q=q, l=l, Ax=Ax)
+        return self.solver.solve()
+
+
+class QPBackend:
+    name = "qp"
+
+    def __init__(self, cfg):
+        self.cfg = cfg
+        self._problems: dict[tuple[Layout, bool], _Problem] = {}
+
+    def problem(self, layout: Layout, soft: bool) -> _Problem:
+        key = (layout, soft)
+        if key not in self._problems:
+            self._problems[key] = _Problem(layout, self.cfg, soft)
+        return self._problems[key]
+
+    def solve(self, prep: Prepared, cfg, start: np.ndarray | None = None) -> SolveOutput:
+        """Hard-constrained rounds; once a round is infeasible, the soft (minimum-violation) problem."""
+        raw = np.asarray(prep.inp.plan, np.float64)
+        T = len(raw)
+        layout = layout_for(T, prep, cfg)
+        plan = raw.copy() if start is None else np.asarray(start, np.float64).copy()
+        soft, max_slack, it = False, 0.0, 0
+        for it in range(1, cfg.sqp_iterations + 1):
+            rows = linearize(prep, plan, cfg, layout)
+            A_z, l_rows = constraint_rows(prep, plan, rows, layout, cfg)
+            res = self.problem(layout, soft).solve(raw, A_z, l_rows)
+            status = res.info.status_val
+            if not soft and status not in OK_STATUS:
+                soft = True
+                res = self.problem(layout, soft).solve(raw, A_z, l_rows)
+                status = res.info.status_val
+            if status not in OK_STATUS or res.x is None or not np.all(np.isfinite(res.x)):
+                return SolveOutput(plan, it, np.inf, False, f"osqp: {res.info.status}")
+            nz = 2 * T
+            new = res.x[:nz].reshape(T, 2)
+            max_slack = float(res.x[nz:].max(initial=0.0))
+            step = float(np.abs(new - plan).max())
+            plan = new
+            if step < 1e-3:
+                break
+        return SolveOutput(plan, it, max_slack, True, "soft" if soft else "")

@@ -1,0 +1,201 @@
+"""The JSON-lines scene format (docs/scene_format.md): one plan in a vectorized scene per line, and results.
+
+`scene_from_json` / `scene_to_json` convert one line's dict; `read_scenes` yields one entry per line and
+never stops at a bad line (its error names the file, the line and the field); `write_jsonl` writes under a
+temporary name and renames, so an interrupted run never leaves a half-written file behind.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from safety.input import MAP_LABELS, EgoState, FilterInput
+from safety.result import FilterResult, FilterStatus, Margins
+
+
+class SceneFormatError(ValueError):
+    """A scene line that does not follow the format; the message names the field."""
+
+
+@dataclass(frozen=True)
+class SceneLine:
+    line: int  # 1-based line number
+    token: str
+    scene: FilterInput | None  # None when the line could not be parsed
+    error: str = ""  # why, naming the file, line and field
+    plan: np.ndarray | None = None  # (T, 2) the raw plan if it could be read, for an invalid_input answer
+
+
+def _floats(value, name: str) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise SceneFormatError(f"{name}: not numeric ({e})") from e
+
+
+def _get(d: dict, key: str, where: str):
+    if not isinstance(d, dict):
+        raise SceneFormatError(f"{where}: expected an object")
+    if key not in d:
+        raise SceneFormatError(f"{where}.{key}: missing" if where else f"{key}: missing")
+    return d[key]
+
+
+def scene_from_json(d: dict) -> FilterInput:
+    """One scene dict -> FilterInput. Structural problems raise SceneFormatError; bad numbers pass through."""
+    if not isinstance(d, dict):
+        raise SceneFormatError("line: expected a JSON object")
+    token = str(d.get("token", ""))
+    plan = _floats(_get(d, "plan", ""), "plan")
+    if plan.ndim != 2 or plan.shape[-1] != 2:
+        raise SceneFormatError(f"plan: shape {plan.shape}, expected (T, 2)")
+    T = plan.shape[0]
+    ego_d = _get(d, "ego", "")
+    if not isinstance(ego_d, dict):
+        raise SceneFormatError("ego: expected an object")
+    unknown = set(ego_d) - {"speed", "accel", "yaw_rate", "length", "width", "rear_axle_to_center"}
+    if unknown:
+        raise SceneFormatError(f"ego: unknown field(s) {sorted(unknown)}")
+    try:
+        ego = EgoState(speed=float(_get(ego_d, "speed", "ego")),
+                       **{k: float(v) for k, v in ego_d.items() if k != "speed"})
+    except (TypeError, ValueError) as e:
+        raise SceneFormatError(f"ego: not numeric ({e})") from e
+    agents = d.get("agents", [])
+    if not isinstance(agents, list):
+        raise SceneFormatError("agents: expected a list")
+    N = len(agents)
+    K = max([len(a.get("modes", [])) if isinstance(a, dict) else 0 for a in agents], default=0)
+    boxes = np.zeros((N, 5))
+    scores = np.zeros(N)
+    labels = []
+    trajs = np.zeros((N, K, T, 2))
+    probs = np.zeros((N, K))
+    mask = np.zeros((N, K), bool)
+    for i, a in enumerate(agents):
+        where = f"agents[{i}]"
+        box = _floats(_get(a, "box", where), f"{where}.box")
+        if box.shape != (5,):
+            raise SceneFormatError(f"{where}.box: {box.shape}, expected [x, y, length, width, yaw]")
+        boxes[i] = box
+        scores[i] = _floats(a.get("score", 1.0), f"{where}.score")
+        labels.append(str(a.get("label", "")))
+        modes = a.get("modes", [])
+        if not isinstance(modes, list):
+            raise SceneFormatError(f"{where}.modes: expected a list")
+        for k, m in enumerate(modes):
+            traj = _floats(_get(m, "traj", f"{where}.modes[{k}]"), f"{where}.modes[{k}].traj")
+            if traj.shape != (T, 2):
+                raise SceneFormatError(f"{where}.modes[{k}].traj: shape {traj.shape}, expected ({T}, 2) "
+                                       "(as many steps as the plan)")
+            trajs[i, k] = traj
+            probs[i, k] = _floats(m.get("prob", 1.0), f"{where}.modes[{k}].prob")
+            mask[i, k] = True
+    map_d = d.get("map", [])
+    if not isinstance(map_d, list):
+        raise SceneFormatError("map: expected a list")
+    points, mlabels, mscores = [], [], []
+    for j, m in enumerate(map_d):
+        where = f"map[{j}]"
+        label = _get(m, "label", where)
+        if label not in MAP_LABELS:
+            raise SceneFormatError(f"{where}.label: {label!r}, valid choices: {list(MAP_LABELS)}")
+        pts = _floats(_get(m, "points", where), f"{where}.points")
+        if pts.ndim != 2 or pts.shape[-1] != 2:
+            raise SceneFormatError(f"{where}.points: shape {pts.shape}, expected (P, 2)")
+        points.append(pts)
+        mlabels.append(MAP_LABELS.index(label))
+        mscores.append(float(_floats(m.get("score", 1.0), f"{where}.score")))
+    return FilterInput(plan=plan, ego=ego, dt=float(_floats(d.get("dt", 0.5), "dt")), token=token,
+                       agent_boxes=boxes, agent_scores=scores, agent_labels=tuple(labels),
+                       mode_trajs=trajs, mode_probs=probs, mode_mask=mask, map_points=tuple(points),
+                       map_labels=np.asarray(mlabels, np.int64), map_scores=np.asarray(mscores, np.float64))
+
+
+def _num(x) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _list(arr) -> list:
+    return [[_num(v) for v in row] for row in np.asarray(arr, np.float64)]
+
+
+def scene_to_json(inp: FilterInput) -> dict:
+    agents = []
+    for i in range(inp.num_agents):
+        modes = [{"prob": _num(inp.mode_probs[i, k]), "traj": _list(inp.mode_trajs[i, k])}
+                 for k in range(inp.mode_mask.shape[1]) if inp.mode_mask[i, k]]
+        agents.append({"box": [_num(v) for v in inp.agent_boxes[i]], "score": _num(inp.agent_scores[i]),
+                       "label": inp.agent_labels[i], "modes": modes})
+    e = inp.ego
+    return {"token": inp.token, "dt": _num(inp.dt),
+            "ego": {"speed": _num(e.speed), "accel": _num(e.accel), "yaw_rate": _num(e.yaw_rate),
+                    "length": _num(e.length), "width": _num(e.width),
+                    "rear_axle_to_center": _num(e.rear_axle_to_center)},
+            "plan": _list(inp.plan), "agents": agents,
+            "map": [{"label": MAP_LABELS[int(lab)], "score": _num(s), "points": _list(p)}
+                    for p, lab, s in zip(inp.map_points, inp.map_labels, inp.map_scores)]}
+
+
+def result_to_json(r: FilterResult) -> dict:
+    return {"token": r.token, "backend": r.backend, "status": r.status.value, "trajectory": _list(r.trajectory),
+            "intervened": bool(r.intervened), "solve_ms": round(float(r.solve_ms), 4),
+            "iterations": int(r.iterations), "raw_margins": r.raw_margins.to_json(),
+            "margins": r.margins.to_json(), "kinematics_ok": bool(r.kinematics_ok), "message": r.message}
+
+
+def result_from_json(d: dict) -> FilterResult:
+    traj = np.asarray([[np.nan if v is None else v for v in row] for row in d["trajectory"]], np.float64)
+    return FilterResult(token=d["token"], backend=d["backend"], status=FilterStatus(d["status"]),
+                        trajectory=traj.reshape(-1, 4), intervened=bool(d["intervened"]),
+                        solve_ms=float(d["solve_ms"]), iterations=int(d["iterations"]),
+                        raw_margins=Margins.from_json(d["raw_margins"]), margins=Margins.from_json(d["margins"]),
+                        kinematics_ok=bool(d.get("kinematics_ok", True)), message=d.get("message", ""))
+
+
+def read_scenes(path: str | Path) -> Iterator[SceneLine]:
+    """One SceneLine per non-empty line; bad lines come back with `scene=None` and an error."""
+    path = Path(path)
+    with path.open("r", encoding="utf-8") as f:
+        for n, text in enumerate(f, start=1):
+            if not text.strip():
+                continue
+            token, plan = "", None
+            try:
+                d = json.loads(text)
+                if isinstance(d, dict):
+                    token = str(d.get("token", ""))
+                    try:
+                        p = np.asarray(d.get("plan"), np.float64)
+                        plan = p if p.ndim == 2 and p.shape[-1] == 2 else None
+                    except (TypeError, ValueError):
+                        plan = None
+                yield SceneLine(n, token, scene_from_json(d))
+            except (json.JSONDecodeError, SceneFormatError) as e:
+                yield SceneLine(n, token, None, f"{path}:{n}: {e}", plan)
+
+
+def write_jsonl(path: str | Path, rows: Iterable[dict]) -> int:
+    """Write dicts as JSON lines via a temporary file and an atomic rename; returns the count."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    count = 0
+    try:
+        with tmp.open("w", encoding="utf-8") as f:
+            for row in rows:
+                f.write(json.dumps(row, allow_nan=False) + "\n")
+                count += 1
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return count
