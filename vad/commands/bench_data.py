@@ -1,0 +1,85 @@
+"""`vad bench data`: synthetic keyframes per second, converter records per second, loader samples per second.
+
+Generates a small synthetic world (vad.synth.generate.generate_dataset) in a temporary folder, converts it
+(vad.data.convert), and reads it back through the Dataset at the configured image size. With `--dataroot`
+and `--version` an existing dataset is converted instead of generating one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scenes", type=int, default=2, help="synthetic scenes to generate (default 2)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--dataroot", default=None, help="convert this dataset instead of generating one")
+    p.add_argument("--version", default=None, help="its version (with --dataroot)")
+    p.add_argument("--samples", type=int, default=16, help="samples to read through the Dataset (0: skip)")
+    p.add_argument("--json", action="store_true", help="print the numbers as one JSON object")
+
+
+def run(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    import torch
+
+    from vad.config import resolve_config
+    from vad.data.convert import convert_dataset
+    from vad.data.dataset import RecordDataset
+
+    torch.set_num_threads(1)
+    cfg = resolve_config(args.config, args.set)
+    results: dict[str, float] = {}
+    with tempfile.TemporaryDirectory(prefix="vad-bench-data-") as tmp:
+        tmp = Path(tmp)
+        if args.dataroot:
+            if not args.version:
+                print("vad bench data: --dataroot needs --version", file=sys.stderr)
+                return 2
+            dataroot, version = Path(args.dataroot), args.version
+        else:
+            try:
+                from vad.synth.generate import generate_dataset
+            except ImportError as e:
+                print(f"vad bench data: the synthetic world is not available ({e}); pass --dataroot/--version",
+                      file=sys.stderr)  # fmt: skip
+                return 2
+            dataroot = tmp / "synth"
+            synth_cfg = dataclasses.replace(cfg.synth, scenes=args.scenes, seed=args.seed)
+            start = time.perf_counter()
+            info = generate_dataset(dataroot, synth_cfg, progress=False)
+            seconds = time.perf_counter() - start
+            version = getattr(info, "version", "v1.0-synth")
+            keyframes = len(json.loads((dataroot / version / "sample.json").read_text()))
+            results.update(synth_keyframes=keyframes, synth_seconds=seconds, synth_keyframes_per_s=keyframes / seconds)
+        start = time.perf_counter()
+        manifest = convert_dataset(dataroot, version, tmp / "records", progress=False)
+        seconds = time.perf_counter() - start
+        n = sum(manifest.counts.values())
+        results.update(records=n, convert_seconds=seconds, records_per_s=n / seconds)
+        if args.samples > 0 and n > 0:
+            split = max(manifest.counts, key=manifest.counts.get)
+            ds = RecordDataset(tmp / "records", split, cfg.data, train=True)
+            k = min(args.samples, len(ds))
+            start = time.perf_counter()
+            for i in range(k):
+                ds[i]
+            seconds = time.perf_counter() - start
+            results.update(dataset_samples=k, dataset_samples_per_s=k / seconds)
+    if args.json:
+        print(json.dumps(results))
+        return 0
+    if "synth_keyframes_per_s" in results:
+        print(f"synthetic keyframes/s: {results['synth_keyframes_per_s']:.2f}  "
+              f"({results['synth_keyframes']} keyframes in {results['synth_seconds']:.2f} s)")  # fmt: skip
+    print(f"converter records/s:   {results['records_per_s']:.2f}  ({n} records in {results['convert_seconds']:.2f} s)")
+    if "dataset_samples_per_s" in results:
+        print(f"dataset samples/s:     {results['dataset_samples_per_s']:.2f}  (image size {cfg.data.image_size}, "
+              f"queue {cfg.data.queue_length}, {results['dataset_samples']} samples)")  # fmt: skip
+    return 0
