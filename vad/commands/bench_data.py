@@ -30,8 +30,9 @@ def run(args: argparse.Namespace) -> int:
     import torch
 
     from vad.config import resolve_config
-    from vad.data.convert import convert_dataset
+    from vad.data.convert import write_records
     from vad.data.dataset import RecordDataset
+    from vad.data.nuscenes_source import open_dataset
 
     torch.set_num_threads(1)
     cfg = resolve_config(args.config, args.set)
@@ -59,10 +60,12 @@ def run(args: argparse.Namespace) -> int:
             keyframes = len(json.loads((dataroot / version / "sample.json").read_text()))
             results.update(synth_keyframes=keyframes, synth_seconds=seconds, synth_keyframes_per_s=keyframes / seconds)
         start = time.perf_counter()
-        manifest = convert_dataset(dataroot, version, tmp / "records", progress=False)
-        seconds = time.perf_counter() - start
+        ds_open = open_dataset(dataroot, version)
+        open_seconds = time.perf_counter() - start
+        manifest = write_records(ds_open, tmp / "records", progress=False)
+        seconds = time.perf_counter() - start - open_seconds
         n = sum(manifest.counts.values())
-        results.update(records=n, convert_seconds=seconds, records_per_s=n / seconds)
+        results.update(records=n, open_seconds=open_seconds, convert_seconds=seconds, records_per_s=n / seconds)
         if args.samples > 0 and n > 0:
             split = max(manifest.counts, key=manifest.counts.get)
             ds = RecordDataset(tmp / "records", split, cfg.data, train=True)
@@ -78,7 +81,8 @@ def run(args: argparse.Namespace) -> int:
     if "synth_keyframes_per_s" in results:
         print(f"synthetic keyframes/s: {results['synth_keyframes_per_s']:.2f}  "
               f"({results['synth_keyframes']} keyframes in {results['synth_seconds']:.2f} s)")  # fmt: skip
-    print(f"converter records/s:   {results['records_per_s']:.2f}  ({n} records in {results['convert_seconds']:.2f} s)")
+    print(f"converter records/s:   {results['records_per_s']:.2f}  ({n} records in {results['convert_seconds']:.2f} s, "
+          f"after {results['open_seconds']:.2f} s loading tables and maps)")  # fmt: skip
     if "dataset_samples_per_s" in results:
         print(f"dataset samples/s:     {results['dataset_samples_per_s']:.2f}  (image size {cfg.data.image_size}, "
               f"queue {cfg.data.queue_length}, {results['dataset_samples']} samples)")  # fmt: skip
