@@ -4,8 +4,9 @@ For one plan:
 1. invalid input (NaN, shapes, absurd numbers) -> `invalid_input`, the raw plan, a message naming the field;
 2. the raw plan passes the verifier -> `unchanged`, bit for bit;
 3. the backend solves; its plan passes the verifier (safety.check) -> `solved`;
-4. otherwise the minimum-violation plan -> `relaxed`, unless the solver failed or its plan makes the real
-   footprint touch an agent where emergency braking along the raw path does not -> `fallback`.
+4. otherwise the minimum-violation plan -> `relaxed`, unless the solver failed, or that plan breaks the
+   kinematic limits where braking does not, or its real footprint overlaps an agent deeper than emergency
+   braking along the raw path does -> `fallback` (the braking profile).
 Never raises: an unexpected error inside a backend also ends in `fallback`, with its message.
 """
 
@@ -77,9 +78,15 @@ class SafetyFilter:
             return self._result(inp, FilterStatus.SOLVED, candidate, cand_v, raw_v, iterations, "", start)
         brake = braking_plan(raw, inp.dt, inp.ego.speed, cfg.fallback_decel)
         brake_v = verify(inp, brake, cfg, tracks)
-        use_brake = cand_v is None or (cand_v.margins.collision < -cfg.tolerance <= brake_v.margins.collision)
+        use_brake = cand_v is None or (cfg.kinematics and not cand_v.kinematics_ok and brake_v.kinematics_ok) or (
+            cand_v.margins.collision < -cfg.tolerance
+            and brake_v.margins.collision > cand_v.margins.collision + cfg.tolerance)
         if use_brake:
-            why = note or "solver plan collides; braking does not"
+            if cand_v is None:
+                why = note or "no candidate plan"
+            else:
+                why = "minimum-violation plan not drivable or colliding deeper than braking: " + "; ".join(
+                    cand_v.failures)
             return self._result(inp, FilterStatus.FALLBACK, brake, brake_v, raw_v, iterations, why, start)
         return self._result(inp, FilterStatus.RELAXED, candidate, cand_v, raw_v, iterations,
                             "; ".join(cand_v.failures), start)

@@ -33,8 +33,13 @@ class Layout:
     divider_slots: int
 
     @property
+    def poses(self) -> int:
+        """Solver poses per interval: fractions 0, 1/S, ..., 1 (0 = the interval's start with its heading)."""
+        return self.substeps + 1
+
+    @property
     def sep_rows(self) -> int:
-        return (self.agent_slots + self.boundary_slots) * self.horizon * self.substeps
+        return (self.agent_slots + self.boundary_slots) * self.horizon * self.poses
 
     @property
     def dir_rows(self) -> int:
@@ -42,9 +47,9 @@ class Layout:
 
     def row_steps(self) -> tuple[np.ndarray, np.ndarray]:
         """(sep_rows,) step index t (0-based pose t+1) and sub-step fraction alpha of each separation row."""
-        T, S = self.horizon, self.substeps
+        T, S = self.horizon, self.poses
         t = np.repeat(np.arange(T), S)
-        alpha = np.tile(np.arange(1, S + 1) / S, T)
+        alpha = np.tile(fractions(self.substeps), T)
         slots = self.agent_slots + self.boundary_slots
         return np.tile(t, slots), np.tile(alpha, slots)
 
@@ -63,6 +68,12 @@ class Rows:
     heading: np.ndarray  # (T, 2) unit heading of the iterate's poses (held while stopped)
 
 
+def fractions(substeps: int) -> np.ndarray:
+    """(S+1,) pose fractions of an interval. Both ends, each with the interval's heading: along a fixed
+    separating axis the gap is linear in between, so the turn at a waypoint cannot hide a collision."""
+    return np.arange(0, substeps + 1) / substeps
+
+
 def iterate_headings(plan: np.ndarray) -> np.ndarray:
     seg = segments(plan)
     n = np.linalg.norm(seg, axis=1)
@@ -76,30 +87,32 @@ def iterate_headings(plan: np.ndarray) -> np.ndarray:
 
 def _poses(plan: np.ndarray, u: np.ndarray, S: int, r: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     prev = np.vstack([np.zeros((1, 2)), plan[:-1]])
-    alpha = np.arange(1, S + 1) / S
-    pos = prev[:, None] + alpha[None, :, None] * (plan - prev)[:, None]  # (T, S, 2)
-    yaw = np.repeat(np.arctan2(u[:, 1], u[:, 0])[:, None], S, 1)
+    alpha = fractions(S)
+    pos = prev[:, None] + alpha[None, :, None] * (plan - prev)[:, None]  # (T, S+1, 2)
+    yaw = np.repeat(np.arctan2(u[:, 1], u[:, 0])[:, None], len(alpha), 1)
     ctr = pos + r * u[:, None, :]
     return pos, ctr, yaw
 
 
-def _consistent_axes(value: np.ndarray, axis: np.ndarray) -> np.ndarray:
-    """Where a pose already overlaps (value < 0), keep the axis of the last separated pose before it.
+def _consistent_axes(value: np.ndarray, axis: np.ndarray, axis0: np.ndarray) -> np.ndarray:
+    """Where a pose already overlaps (value < 0), keep the axis of the last separated pose before it, or,
+    before any, the axis that separates the ego standing at t0 from the agent at that time.
 
     Linearising an overlap on its own shallowest axis can ask a plan that drove through a stopped car to
-    be behind it at one step and ahead of it at the next; the side the ego approached from is consistent.
-    value (A, T, S), axis (A, T, S, 2).
+    be behind it at one step and ahead of it at the next, or to dodge sideways into a kerb when braking
+    works; the side the ego approaches from is consistent. value (A, T, S), axis and axis0 (A, T, S, 2).
     """
     A = value.shape[0]
     v = value.reshape(A, -1)
     ax = axis.reshape(A, -1, 2).copy()
+    ax0 = axis0.reshape(A, -1, 2)
     for a in range(A):
         last = None
         for p in range(v.shape[1]):
             if v[a, p] >= 0.0:
                 last = ax[a, p]
-            elif last is not None:
-                ax[a, p] = last
+            else:
+                ax[a, p] = ax0[a, p] if last is None else last
     return ax.reshape(axis.shape)
 
 
@@ -111,10 +124,11 @@ def _along(axis, ce, ye, hle, hwe, co, yo, hlo, hwo) -> np.ndarray:
 def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
     inp = prep.inp
     ego = inp.ego
-    T, S = layout.horizon, layout.substeps
+    T, S = layout.horizon, layout.poses
     u = iterate_headings(plan)
-    pos, ctr, yaw = _poses(plan, u, S, ego.rear_axle_to_center)
-    times = np.arange(T)[:, None] + (np.arange(1, S + 1) / S)[None]  # (T, S) steps since t0
+    pos, ctr, yaw = _poses(plan, u, layout.substeps, ego.rear_axle_to_center)
+    times = np.arange(T)[:, None] + fractions(layout.substeps)[None]  # (T, S+1) steps since t0
+    later = times > 0  # the t0 pose itself is not constrained
     hl, hw = ego.length / 2, ego.width / 2
     buf = cfg.solver_buffer
 
@@ -129,9 +143,9 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
     tr = prep.tracks
     if cfg.agents and len(tr):
         prev, nxt = tr.centers[:, :-1], tr.centers[:, 1:]
-        alpha = np.arange(1, S + 1) / S
+        alpha = fractions(layout.substeps)
         ac = prev[:, :, None] + alpha[None, None, :, None] * (nxt - prev)[:, :, None]  # (A, T, S, 2)
-        ay = np.repeat(tr.yaws[:, 1:, None], S, 2)
+        ay = np.repeat(tr.yaws[:, 1:, None], len(alpha), 2)
         ahl = np.broadcast_to(tr.sizes[:, 0, None, None] / 2, ay.shape)
         ahw = np.broadcast_to(tr.sizes[:, 1, None, None] / 2, ay.shape)
         ect = np.broadcast_to(ctr, ac.shape)
@@ -145,8 +159,17 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
             infl, infl_ax = box_separation(ect, eyw, hl + cfg.agent_front_margin, hw + cfg.agent_side_margin,
                                            ac, ay, ahl, ahw)
             ihl, ihw, irot = hl + cfg.agent_front_margin, hw + cfg.agent_side_margin, True
-        real_ax = _consistent_axes(real, real_ax)
-        infl_ax = _consistent_axes(infl, infl_ax)
+        c0 = np.broadcast_to(np.array([ego.rear_axle_to_center, 0.0]), ac.shape)
+        zero = np.zeros(ay.shape)
+        _, real_ax0 = box_separation(c0, zero, hl, hw, ac, ay, ahl, ahw)
+        if cfg.agent_rule == "centre":
+            _, infl_ax0 = box_separation(c0, zero, cfg.agent_front_margin, cfg.agent_side_margin, ac, zero,
+                                         0.0 * ahl, 0.0 * ahw)
+        else:
+            _, infl_ax0 = box_separation(c0, zero, hl + cfg.agent_front_margin, hw + cfg.agent_side_margin,
+                                         ac, ay, ahl, ahw)
+        real_ax = _consistent_axes(real, real_ax, real_ax0)
+        infl_ax = _consistent_axes(infl, infl_ax, infl_ax0)
         real = _along(real_ax, ect, eyw, hl, hw, ac, ay, ahl, ahw)
         if cfg.agent_rule == "centre":
             infl = _along(infl_ax, ect, np.zeros_like(eyw), cfg.agent_front_margin, cfg.agent_side_margin, ac,
@@ -169,7 +192,7 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
         a_hl[:k] = np.where(ur, hl, ihl)
         a_hw[:k] = np.where(ur, hw, ihw)
         a_rot[:k] = np.where(ur, True, irot)
-        a_on[:k] = True
+        a_on[:k] = later[None]
 
     # --- boundaries: per pose the nearest polylines' nearest points ---
     Cb = layout.boundary_slots
@@ -198,7 +221,7 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
         need = cfg.boundary_margin + np.take_along_axis(bound, rank, -1) + buf
         b_a[:k] = np.moveaxis(gg, 2, 0)
         b_o[:k] = np.moveaxis((gg * q).sum(-1) + need, 2, 0)
-        b_on[:k] = True
+        b_on[:k] = later[None]
 
     # --- direction: dividers near the poses of each interval ---
     Cd = layout.divider_slots

@@ -21,6 +21,8 @@ from safety.prepare import Prepared
 from safety.separation import half_extent
 
 OK_STATUS = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
+# the soft problem always has a solution; an unfinished one is still a candidate (the verifier decides)
+SOFT_OK = OK_STATUS + (osqp.SolverStatus.OSQP_MAX_ITER_REACHED,)
 
 
 CAPACITY_STEPS = (2, 4, 8, 16, 32, 64)  # agent-track capacities of the cached structures
@@ -98,7 +100,8 @@ class _Problem:
         self.slack_weight = cfg.slack_weight
         self.solver = osqp.OSQP()
         self.solver.setup(self.P, np.zeros(nz + ns), self.A, np.full(m + ns, -np.inf), np.full(m + ns, np.inf),
-                          eps_abs=cfg.osqp_eps, eps_rel=cfg.osqp_eps, max_iter=cfg.osqp_max_iter,
+                          eps_abs=cfg.osqp_eps, eps_rel=cfg.osqp_eps,
+                          max_iter=cfg.osqp_max_iter if not soft else max(cfg.osqp_max_iter // 4, 100),
                           polishing=True, verbose=False, warm_starting=True, check_termination=5)
 
     def solve(self, raw: np.ndarray, A_z: np.ndarray, l_rows: np.ndarray):
@@ -137,13 +140,13 @@ class QPBackend:
         for it in range(1, cfg.sqp_iterations + 1):
             rows = linearize(prep, plan, cfg, layout)
             A_z, l_rows = constraint_rows(prep, plan, rows, layout, cfg)
-            res = self.problem(layout, soft).solve(raw, A_z, l_rows)
+            res = self.problem(layout, False).solve(raw, A_z, l_rows)
             status = res.info.status_val
-            if not soft and status not in OK_STATUS:
-                soft = True
-                res = self.problem(layout, soft).solve(raw, A_z, l_rows)
+            soft = status not in OK_STATUS
+            if soft:  # this round's linearisation has no feasible point: minimum violation instead
+                res = self.problem(layout, True).solve(raw, A_z, l_rows)
                 status = res.info.status_val
-            if status not in OK_STATUS or res.x is None or not np.all(np.isfinite(res.x)):
+            if status not in (SOFT_OK if soft else OK_STATUS) or res.x is None or not np.all(np.isfinite(res.x)):
                 return SolveOutput(plan, it, np.inf, False, f"osqp: {res.info.status}")
             nz = 2 * T
             new = res.x[:nz].reshape(T, 2)
@@ -152,4 +155,4 @@ class QPBackend:
             plan = new
             if step < 1e-3:
                 break
-        return SolveOutput(plan, it, max_slack, True, "soft" if soft else "")
+        return SolveOutput(plan, it, max_slack, True, "minimum-violation (soft) round" if soft else "")
