@@ -165,3 +165,12 @@ def test_cli_reports_errors_with_exit_code_2(dataset, tmp_path, capsys):
     assert "unknown dataset version" in capsys.readouterr().err
     assert main(["data", "convert", "--dataroot", str(dataset), "--version", tiny.VERSION, "--out", str(tmp_path / "o")]) == 0
     assert "wrote 12 records" in capsys.readouterr().out
+
+
+def test_hazard_tags_from_the_scene_description(store):
+    from vad.data.keyframe import hazard_tags
+
+    assert hazard_tags("hazards: cut_in, lead_brake; route: turn left at a four-way junction") == ["cut_in", "lead_brake"]
+    assert hazard_tags("hazards: none; route: follow a curvy road") == []
+    assert hazard_tags("Parking lot, night") == []
+    assert store.load("s00").extra["hazards"] == []

@@ -6,6 +6,7 @@ else CAM_FRONT): the nuScenes `ego_pose` frame, x forward, y left, z up, rear-ax
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -123,7 +124,11 @@ class KeyframeConverter:
             agent_future_mask=fut_mask,
             map_points=map_points,
             map_labels=map_labels,
-            extra={"location": location, "scene_description": scene.get("description", "")},
+            extra={
+                "location": location,
+                "scene_description": scene.get("description", ""),
+                "hazards": hazard_tags(scene.get("description", "")),
+            },
         )
 
     def _ego_positions(self, samples: list[dict | None], g2e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -195,6 +200,14 @@ class KeyframeConverter:
             names.append(cam)
             paths.append(sd["filename"])
         return names, paths, sizes, ks, c2e
+
+
+def hazard_tags(description: str) -> list[str]:
+    """Hazard tags of a scene description "hazards: cut_in, lead_brake; route: ..." (the synthetic world's)."""
+    m = re.search(r"hazards:\s*([^;]*)", description)
+    if m is None:
+        return []
+    return [t.strip() for t in m.group(1).split(",") if t.strip() and t.strip() != "none"]
 
 
 def _detection_name_fn():
