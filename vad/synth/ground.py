@@ -12,7 +12,8 @@ So columns grow with +x (east) and rows grow with -y (south); `bounds` = (x0, y0
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from enum import IntEnum
 from functools import cached_property
 
 import numpy as np
@@ -27,6 +28,16 @@ PAINT_WHITE = (226, 226, 220)
 PAINT_YELLOW = (222, 178, 40)
 
 
+class Surface(IntEnum):
+    """What covers a ground pixel (`GroundRaster.surface`); paint wins over what lies beneath it."""
+
+    OFF_ROAD = 0
+    SIDEWALK = 1
+    ROAD = 2
+    WHITE_PAINT = 3  # white lines and zebra stripes
+    YELLOW_PAINT = 4
+
+
 @dataclass(frozen=True)
 class GroundRaster:
     """A top-down (H, W, 3) uint8 colour image of the ground plane z = 0 (pixel convention: module doc)."""
@@ -35,9 +46,8 @@ class GroundRaster:
     origin: tuple[float, float]  # (x0, y0) [m] world position of the top-left corner of pixel (0, 0)
     resolution: float  # [m/px] side of one (square) pixel
     outside_colour: tuple[int, int, int] = GRASS  # RGB seen where a ray meets the ground outside the raster
-    mip_levels: int = field(
-        default=6
-    )  # number of 2x-downsampled levels the renderer may use against aliasing
+    mip_levels: int = 6  # number of 2x-downsampled levels the renderer may use against aliasing
+    surface: np.ndarray | None = None  # (H, W) uint8 `Surface` codes, where known (tests, checks)
 
     def __post_init__(self) -> None:
         img = self.image
@@ -57,6 +67,12 @@ class GroundRaster:
         if len(self.origin) != 2 or not np.all(np.isfinite(self.origin)):
             raise ValueError(
                 f"GroundRaster.origin must be two finite numbers (x0, y0) [m], got {self.origin}"
+            )
+        if self.surface is not None and (
+            self.surface.shape != img.shape[:2] or self.surface.dtype != np.uint8
+        ):
+            raise ValueError(
+                f"GroundRaster.surface must be (H, W) uint8 like the image, got {self.surface.shape}"
             )
         if self.mip_levels < 1:
             raise ValueError(f"GroundRaster.mip_levels must be >= 1, got {self.mip_levels}")
@@ -275,15 +291,20 @@ def rasterize_ground(
     img[...] = GRASS
     img[side_m] = SIDEWALK
     img[road_m] = ASPHALT
-    amp = np.where(road_m, 7.0, np.where(side_m, 6.0, 14.0)).astype(np.float32)  # blotch amplitude
-    grain = np.where(road_m, 5.0, np.where(side_m, 5.0, 8.0)).astype(np.float32)
+    amp = np.where(road_m, 7.0, np.where(side_m, 6.0, 10.0)).astype(np.float32)  # blotch amplitude
+    grain = np.where(road_m, 5.0, np.where(side_m, 4.0, 6.0)).astype(np.float32)
     shade = amp * patches + grain * fine  # (H, W) brightness offset
     img += shade[..., None]
     wear = 0.85 + 0.15 * np.clip(patches, -1.0, 1.0)[..., None]  # worn paint, same blotches as the asphalt
     img[white_m] = (np.asarray(PAINT_WHITE, np.float32) * wear[white_m]) + 0.3 * shade[white_m, None]
     img[yellow_m] = (np.asarray(PAINT_YELLOW, np.float32) * wear[yellow_m]) + 0.3 * shade[yellow_m, None]
     image = np.clip(img, 0, 255).astype(np.uint8)
-    return GroundRaster(image=image, origin=origin, resolution=float(resolution))
+    surface = np.full((h, w), Surface.OFF_ROAD, dtype=np.uint8)
+    surface[side_m] = Surface.SIDEWALK
+    surface[road_m] = Surface.ROAD
+    surface[white_m] = Surface.WHITE_PAINT
+    surface[yellow_m] = Surface.YELLOW_PAINT
+    return GroundRaster(image=image, origin=origin, resolution=float(resolution), surface=surface)
 
 
 def _paint_zebra(out: np.ndarray, poly: np.ndarray, origin, resolution: float, stripe_width: float) -> None:

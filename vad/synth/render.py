@@ -42,7 +42,8 @@ class Lighting:
     """Light and atmosphere of the rendered world (RGB 0-255, directions in the world frame, z up)."""
 
     sun: tuple[float, float, float] = (0.45, 0.6, 0.85)  # direction towards the sun (normalised on use)
-    ambient: float = 0.5  # brightness of a face that neither light reaches
+    ambient: float = 0.4  # brightness of a face that no light reaches
+    view_strength: float = 0.22  # extra brightness of a face seen head-on (a light at the camera)
     sun_strength: float = 0.5
     fill_strength: float = 0.18  # light from the opposite side, so the two shadowed sides still differ
     fog_distance: float = 260.0  # [m] e-folding distance of the haze
@@ -161,9 +162,10 @@ def _view_geometry(k_bytes, width, height, tilt_bytes, height_m, mip_base, n_lev
     t_map = np.full((height, width), np.nan)
     t_map[rows, cols] = t
     depth = np.where(hit, t_map, np.inf).astype(np.float32)
-    # mip level from the pixel's ground footprint: area t^2 / (f^2 |d_z|) for a z = 1 ray
+    # mip level from the pixel's lateral ground footprint t / f (the minor axis of its ellipse): lane
+    # geometry stays sharp across the image, paint far down the road is averaged instead of flickering
     f_px = float(np.sqrt(abs(K[0, 0] * K[1, 1])))
-    foot = t / (f_px * np.sqrt(-dz[rows, cols]))  # (n,) [m] side of the footprint
+    foot = t / f_px  # (n,) [m] lateral size of the pixel on the ground
     level = np.clip(np.rint(np.log2(np.maximum(foot / mip_base, 1e-6))), 0, n_levels - 1).astype(np.int64)
     levels = tuple((k, np.flatnonzero(level == k)) for k in range(n_levels) if np.any(level == k))
     fog = (1.0 - np.exp(-t * norms[rows, cols] / light.fog_distance)).astype(np.float32)[:, None]
@@ -337,11 +339,16 @@ def render_layers(
         )
         local = (ob[:, None] + tn[None, :] * dbh).T  # (n, 3) [m] hit point in the box frame
         tint = 1.0 if instance_ids is None else _tint(instance_ids[i])
-        col, keep = surface(styles[i], face, local, (ln, w, h), tint)
+        col, keep, glow = surface(styles[i], face, local, (ln, w, h), tint)
         if not keep.all():
-            rr, cc, tn, face, col, dbh = rr[keep], cc[keep], tn[keep], face[keep], col[keep], dbh[:, keep]
-        col *= _face_shades(yaw, lighting).astype(np.float32)[face][:, None]
-        col = _fog(col, tn * np.sqrt((dbh * dbh).sum(axis=0)), lighting)
+            rr, cc, tn, face, axis, col, glow = (a[keep] for a in (rr, cc, tn, face, axis, col, glow))
+            dbh = dbh[:, keep]
+        ray_len = np.sqrt((dbh * dbh).sum(axis=0))  # (n,) length of the z = 1 rays
+        # faces turned towards the viewer are a little brighter, so adjacent faces never look alike
+        facing = np.abs(dbh[axis, np.arange(axis.size)]) / ray_len  # (n,) cosine to the face normal
+        shade = _face_shades(yaw, lighting)[face] + lighting.view_strength * facing  # (n,)
+        col *= np.where(glow, 1.0, shade).astype(np.float32)[:, None]
+        col = _fog(col, tn * ray_len, lighting)
         colour[v0 + rr, u0 + cc] = col
         depth[v0 + rr, u0 + cc] = tn
         agent[v0 + rr, u0 + cc] = i

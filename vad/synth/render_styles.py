@@ -94,8 +94,8 @@ def surface(
     local: np.ndarray,  # (n, 3) [m] hit point in the box frame (centre origin)
     size: tuple[float, float, float],  # (ln, w, h) [m]
     tint: float = 1.0,  # brightness factor of this instance's main colour
-) -> tuple[np.ndarray, np.ndarray]:
-    """-> (colour (n, 3) float32 RGB 0-255 before lighting, keep (n,) bool)."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """-> (colour (n, 3) float32 RGB 0-255 before lighting, keep (n,) bool, glow (n,) bool: lamps, unshaded)."""
     if style not in BASE_COLOUR:
         raise ValueError(f"unknown render style {style!r}; valid styles: {', '.join(STYLE_NAMES)}")
     ln, w, h = size
@@ -113,8 +113,13 @@ def surface(
         fn(col, keep, face, side, ends, lx, ly, zb, c, ln, w, h, tint)
     _paint(col, face == FACE_BOTTOM, (30, 30, 30))
     # cheap ambient occlusion: the lowest part of every body is a little darker
+    glow = np.zeros(n, dtype=bool)  # lamps shine: neither occlusion nor face lighting darkens them
+    for lamp in (HEADLIGHT, TAILLIGHT):
+        glow |= np.all(col == np.asarray(lamp, np.float32), axis=1)
+    lit = col[glow]
     col *= (0.72 + 0.28 * np.clip(zb / 0.35, 0.0, 1.0))[:, None]
-    return col, keep
+    col[glow] = lit
+    return col, keep, glow
 
 
 def _car(col, keep, face, side, ends, lx, ly, zb, c, ln, w, h, tint):
@@ -124,7 +129,8 @@ def _car(col, keep, face, side, ends, lx, ly, zb, c, ln, w, h, tint):
     _paint(col, ends & win & (np.abs(ly) < 0.42 * w), GLASS)
     roof = (face == FACE_TOP) & (lx > cab0) & (lx < cab1)
     col[roof] *= 0.85
-    _paint(col, ends & (c < 0.2), (45, 45, 48))  # bumpers
+    _paint(col, ends & (c < 0.14), (58, 58, 62))  # bumpers
+    _paint(col, ends & (c < 0.2) & (np.abs(ly) > 0.68 * w / 2), TYRE)  # tyres seen from ahead / behind
     _vehicle_lights(col, face, ly, zb, w, h, 0.33)
     r = min(0.34, 0.22 * h)
     _wheels(col, side, lx, zb, (0.33 * ln, -0.33 * ln), r)
