@@ -3,10 +3,10 @@
 import json
 import shutil
 
+import data_tiny_nuscenes as tiny
 import numpy as np
 import pytest
 
-import data_tiny_nuscenes as tiny
 from vad.conventions import DETECTION_CLASSES, Command, MapClass
 from vad.data.convert import convert_dataset
 from vad.data.manifest import RecordStore

@@ -1,9 +1,9 @@
 """RecordDataset / collate / build_dataloader on records converted from the tiny dataset."""
 
+import data_tiny_nuscenes as tiny
 import pytest
 import torch
 
-import data_tiny_nuscenes as tiny
 from vad.data.config import DataConfig
 from vad.data.convert import convert_dataset
 from vad.data.dataset import RecordDataset, build_dataloader

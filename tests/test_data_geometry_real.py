@@ -25,8 +25,8 @@ def _devkit_corners_lidar(box7):
     from nuscenes.utils.data_classes import Box as DevkitBox
     from pyquaternion import Quaternion
 
-    x, y, z, l, w, h, yaw = box7
-    return DevkitBox([x, y, z], [w, l, h], Quaternion(axis=[0, 0, 1], angle=yaw)).corners()  # (3, 8)
+    x, y, z, length, w, h, yaw = box7
+    return DevkitBox([x, y, z], [w, length, h], Quaternion(axis=[0, 0, 1], angle=yaw)).corners()  # (3, 8)
 
 
 def test_keyframe_has_69_boxes_and_six_cameras(keyframe):

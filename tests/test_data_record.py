@@ -7,7 +7,14 @@ import numpy as np
 import pytest
 
 from vad.data.manifest import Manifest, RecordStore, load_manifest, save_manifest
-from vad.data.record import FORMAT_VERSION, RecordFormatError, SceneRecord, load_record, record_path, save_record
+from vad.data.record import (
+    FORMAT_VERSION,
+    RecordFormatError,
+    SceneRecord,
+    load_record,
+    record_path,
+    save_record,
+)
 
 
 def make_record(n_cams: int = 6, n_agents: int = 3, n_map: int = 2, seed: int = 0) -> SceneRecord:

@@ -89,17 +89,17 @@ class RecordDataset(Dataset):
         f2t0 = np.tile(np.eye(4), (len(frames), 1, 1))
         valid = np.zeros(len(frames), dtype=bool)
         g2e_t0 = np.linalg.inv(rec.ego_to_global)
-        for l, fr in enumerate(frames):
+        for fi, fr in enumerate(frames):
             src = fr if fr is not None and len(fr.camera_names) == n else rec
             sizes = src.image_sizes.astype(np.float64)  # (N, 2) stored (W, H)
             for c in range(n):
-                intr[l, c] = scale_intrinsics(src.intrinsics[c], w / sizes[c, 0], h / sizes[c, 1])
-            c2e[l] = src.cam_to_ego
+                intr[fi, c] = scale_intrinsics(src.intrinsics[c], w / sizes[c, 0], h / sizes[c, 1])
+            c2e[fi] = src.cam_to_ego
             if src is fr:
-                valid[l] = True
-                f2t0[l] = g2e_t0 @ fr.ego_to_global
+                valid[fi] = True
+                f2t0[fi] = g2e_t0 @ fr.ego_to_global
                 if n:
-                    images[l] = self.images([self.store.image_path(fr, c) for c in range(n)])
+                    images[fi] = self.images([self.store.image_path(fr, c) for c in range(n)])
         e2i = ego_to_image(intr, c2e) if n else np.zeros((len(frames), 0, 4, 4))
 
         a_idx = _nearest(np.linalg.norm(rec.boxes[:, :2], axis=1), cfg.max_agents)

@@ -12,7 +12,16 @@ from pathlib import Path
 
 import numpy as np
 
-from vad.conventions import BOX_DIM, DETECTION_CLASSES, T_FUTURE, T_HISTORY, X_RANGE, Y_RANGE, Box, command_from_future
+from vad.conventions import (
+    BOX_DIM,
+    DETECTION_CLASSES,
+    T_FUTURE,
+    T_HISTORY,
+    X_RANGE,
+    Y_RANGE,
+    Box,
+    command_from_future,
+)
 from vad.data.ego_motion import CanBusStatus, status_from_poses
 from vad.data.map_polylines import MapIndex
 from vad.data.nuscenes_source import DatasetError, OpenDataset
@@ -160,10 +169,10 @@ class KeyframeConverter:
                 continue
             vel = np.nan_to_num(np.asarray(nusc.box_velocity(tok), dtype=np.float64)[:3], nan=0.0)
             vel = g2e[:3, :3] @ vel
-            w, l, h = ann["size"]  # nuScenes size is (w, l, h)
+            w, length, h = ann["size"]  # nuScenes size is (w, l, h)
             b = np.zeros(BOX_DIM)
             b[[Box.X, Box.Y, Box.Z, Box.L, Box.W, Box.H, Box.YAW, Box.VX, Box.VY]] = (
-                x, y, z, l, w, h, yaw_of(m), vel[0], vel[1]
+                x, y, z, length, w, h, yaw_of(m), vel[0], vel[1]
             )  # fmt: skip
             f = np.zeros((T_FUTURE, 2))
             fm = np.zeros(T_FUTURE, dtype=bool)

@@ -56,8 +56,8 @@ def load_info_keyframe(path: str | os.PathLike, index: int = 0) -> InfoKeyframe:
         cams = [info["images"][n] for n in names]
         l2e = _matrix(path, "lidar_points.lidar2ego", info["lidar_points"]["lidar2ego"], (4, 4))
         e2g = _matrix(path, "ego2global", info["ego2global"], (4, 4))
-        ks = np.stack([_matrix(path, f"images.{n}.cam2img", c["cam2img"], (3, 3)) for n, c in zip(names, cams)])
-        l2c = [_matrix(path, f"images.{n}.lidar2cam", c["lidar2cam"], (4, 4)) for n, c in zip(names, cams)]
+        ks = np.stack([_matrix(path, f"images.{n}.cam2img", c["cam2img"], (3, 3)) for n, c in zip(names, cams, strict=False)])
+        l2c = [_matrix(path, f"images.{n}.lidar2cam", c["lidar2cam"], (4, 4)) for n, c in zip(names, cams, strict=False)]
         inst = info["instances"]
         raw = np.array([i["bbox_3d"] for i in inst], dtype=np.float64).reshape(-1, 7)
         vel = np.array([i["velocity"] for i in inst], dtype=np.float64).reshape(-1, 2)

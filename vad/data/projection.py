@@ -44,8 +44,8 @@ def scale_intrinsics(intrinsics: np.ndarray, sx: float, sy: float) -> np.ndarray
 def box_corners(boxes: np.ndarray) -> np.ndarray:
     """(A, 8, 3) [m] corners of boxes (A, 9) (vad.conventions.Box), in the boxes' frame."""
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, boxes.shape[-1] if np.ndim(boxes) else 9)
-    l, w, h = boxes[:, Box.L, None], boxes[:, Box.W, None], boxes[:, Box.H, None]
-    x = l / 2 * np.array([1, 1, 1, 1, -1, -1, -1, -1])
+    length, w, h = boxes[:, Box.L, None], boxes[:, Box.W, None], boxes[:, Box.H, None]
+    x = length / 2 * np.array([1, 1, 1, 1, -1, -1, -1, -1])
     y = w / 2 * np.array([1, -1, -1, 1, 1, -1, -1, 1])
     z = h / 2 * np.array([1, 1, -1, -1, 1, 1, -1, -1])
     c, s = np.cos(boxes[:, Box.YAW, None]), np.sin(boxes[:, Box.YAW, None])

@@ -115,7 +115,7 @@ def _check_array(source: str, name: str, value: Any, shape: tuple[int | None, ..
     arr = np.asarray(value)
     if arr.size == 0 and arr.ndim == 1 and shape[0] in (0, None):
         arr = arr.reshape((0,) + tuple(s or 0 for s in shape[1:])).astype(_DTYPES[kind])  # [] -> (0, ...)
-    if arr.ndim != len(shape) or any(s is not None and s != d for s, d in zip(shape, arr.shape)):
+    if arr.ndim != len(shape) or any(s is not None and s != d for s, d in zip(shape, arr.shape, strict=False)):
         want = "(" + ", ".join("?" if s is None else str(s) for s in shape) + ")"
         raise RecordFormatError(f"{source}: field '{name}' has shape {arr.shape}, expected {want}")
     if kind == "b":
