@@ -35,6 +35,7 @@ class EvalConfig:
     grid_half_extent: float = 50.0  # [m] the grid covers [-50, 50]^2 around the t0 ego
     rotate_ego: bool = False  # False: the reference's quirk, ego box axis-aligned with the t0 frame
     agent_static_motion: float = 0.2  # [m] per step: slower agents keep their t0 yaw (else yaw of motion)
+    box_substeps: int = 1  # exact box check: poses per interval (1 = waypoints only; the verifier uses 4)
 
     # --- boundary and lane direction -----------------------------------------------------------------
     divider_radius: float = 2.0  # [m] a divider this close to the footprint defines the lane direction
@@ -64,7 +65,13 @@ class EvalConfig:
             raise ValueError(
                 f"eval.collision_classes has unknown {unknown}; valid: {list(DETECTION_CLASSES)}"
             )
-        for name in ("grid_resolution", "grid_half_extent", "divider_radius", "map_sample_points"):
+        for name in (
+            "grid_resolution",
+            "grid_half_extent",
+            "divider_radius",
+            "map_sample_points",
+            "box_substeps",
+        ):
             if getattr(self, name) <= 0:
                 raise ValueError(f"eval.{name} must be > 0, got {getattr(self, name)}")
         if not self.map_thresholds or any(t <= 0 for t in self.map_thresholds):

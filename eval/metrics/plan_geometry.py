@@ -1,9 +1,9 @@
 """Oriented boxes over the horizon: the ego footprint along a plan, and GT agents along their GT futures.
 
 A box is (cx, cy, length, width, yaw) in the t0 ego frame [m, m, m, m, rad], length along the yaw.
-Plan headings follow the filter's convention (safety.poses): the heading of waypoint t is the direction of
+Plan headings are the filter's (safety.poses.headings): the heading of waypoint t is the direction of
 p_{t-1} -> p_t with p_0 the origin, held from the previous waypoint (0 at t0) while the segment is shorter
-than STATIONARY. The ego box centre lies `rear_axle_to_center` ahead of the rear axle along the heading.
+than 5 cm. The ego box centre lies `rear_axle_to_center` ahead of the rear axle along the heading.
 """
 
 from __future__ import annotations
@@ -11,8 +11,6 @@ from __future__ import annotations
 import numpy as np
 
 from vad.conventions import EGO_LENGTH, EGO_REAR_AXLE_TO_CENTER, EGO_WIDTH, Box
-
-STATIONARY = 0.05  # [m] per step: shorter plan segments keep the previous heading
 
 
 def _held_heading(steps: np.ndarray, min_step: float, start: np.ndarray) -> np.ndarray:
@@ -28,10 +26,10 @@ def _held_heading(steps: np.ndarray, min_step: float, start: np.ndarray) -> np.n
 
 
 def plan_headings(plan: np.ndarray) -> np.ndarray:
-    """(T,) [rad] heading of each waypoint of a plan (T, 2)."""
-    plan = np.asarray(plan, dtype=np.float64)
-    steps = np.diff(np.vstack([np.zeros((1, 2)), plan]), axis=0)
-    return _held_heading(steps, STATIONARY, np.zeros(()))
+    """(T,) [rad] heading of each waypoint of a plan (T, 2), as the filter and its verifier see it."""
+    from safety.poses import headings
+
+    return headings(np.asarray(plan, dtype=np.float64))
 
 
 def ego_boxes(

@@ -101,6 +101,7 @@ def score_plans(
             gt.agent_future_mask,
             class_ids,
             cfg.agent_static_motion,
+            cfg.box_substeps,
         )
         row.update(at_horizons(per_step(col_box), "col_box", dt=dt))
         row.update(
