@@ -132,7 +132,7 @@ def test_bad_input_gives_a_clear_error_and_no_output(dataset, tmp_path, damage, 
 
 
 def test_unknown_version_and_missing_version_folder(dataset, tmp_path):
-    with pytest.raises(DatasetError, match=r"unknown dataset version 'v9'; valid: \['v1.0-mini'"):
+    with pytest.raises(DatasetError, match=r"unknown dataset version 'v9'; valid: \['v1.0-mini'.*or 'v1.0-<name>'"):
         convert_dataset(dataset, "v9", tmp_path / "a", progress=False)
     with pytest.raises(DatasetError, match="v1.0-trainval: version folder not found"):
         convert_dataset(dataset, "v1.0-trainval", tmp_path / "b", progress=False)
@@ -142,10 +142,12 @@ def test_synthetic_version_needs_its_split_file(dataset, tmp_path):
     root = tmp_path / "ds"
     shutil.copytree(dataset, root)
     (root / tiny.VERSION).rename(root / "v1.0-synth")
-    with pytest.raises(DatasetError, match="split definition missing"):
+    with pytest.raises(DatasetError, match="v1.0-synth/splits.json: split definition missing"):
         convert_dataset(root, "v1.0-synth", tmp_path / "a", progress=False)
-    (root / "synth").mkdir()
-    (root / "synth" / "splits.json").write_text(json.dumps({"train": [], "val": [tiny.SCENE]}))
+    (root / "v1.0-synth" / "splits.json").write_text(json.dumps({"train": ["scene-9"], "val": []}))
+    with pytest.raises(DatasetError, match=r"scenes \['scene-9'\] listed in the split are not in the scene table"):
+        convert_dataset(root, "v1.0-synth", tmp_path / "a", progress=False)
+    (root / "v1.0-synth" / "splits.json").write_text(json.dumps({"train": [], "val": [tiny.SCENE]}))
     m = convert_dataset(root, "v1.0-synth", tmp_path / "b", progress=False)
     assert m.counts == {"train": 0, "val": tiny.N_KEYFRAMES}
 

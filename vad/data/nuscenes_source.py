@@ -2,20 +2,20 @@
 
 Checks, before the devkit's own asserts can fire: a known version, the version folder, every table the
 devkit loads, the map expansion JSON of every location used, and the split definition; each error names the
-file. Real versions take their splits from `nuscenes.utils.splits`; the synthetic world ("v1.0-synth")
-writes its own split file (vad.data.splits).
+file. Real versions take their splits from `nuscenes.utils.splits`; any other version "v1.0-<name>" (the
+synthetic world, default "v1.0-synth") brings its own split file (vad.data.splits).
 """
 
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from vad.data.splits import SYNTH_VERSIONS, scene_splits
+from vad.data.splits import CUSTOM_VERSION_PATTERN, SPLIT_FILE, scene_splits
 
 REAL_VERSIONS = ("v1.0-mini", "v1.0-trainval", "v1.0-test")
-KNOWN_VERSIONS = REAL_VERSIONS + SYNTH_VERSIONS
 TABLES = (
     "category", "attribute", "visibility", "instance", "sensor", "calibrated_sensor",
     "ego_pose", "log", "scene", "sample", "sample_data", "sample_annotation", "map",
@@ -38,8 +38,11 @@ class OpenDataset:
 def open_dataset(dataroot: str | os.PathLike, version: str, splits: list[str] | None = None) -> OpenDataset:
     """Load tables, maps and splits; raise DatasetError naming the file for any missing or bad input."""
     root = Path(dataroot)
-    if version not in KNOWN_VERSIONS:
-        raise DatasetError(f"unknown dataset version {version!r}; valid: {list(KNOWN_VERSIONS)}")
+    if version not in REAL_VERSIONS and not re.fullmatch(CUSTOM_VERSION_PATTERN, version):
+        raise DatasetError(
+            f"unknown dataset version {version!r}; valid: {list(REAL_VERSIONS)} or 'v1.0-<name>' with its own "
+            f"<version>/{SPLIT_FILE} (as `vad data synth` writes, default 'v1.0-synth')"
+        )
     if not root.is_dir():
         raise DatasetError(f"{root}: dataroot is not a folder")
     table_dir = root / version

@@ -1,13 +1,14 @@
-"""Train/val split definitions: the official nuScenes splits, or the synthetic world's own split file."""
+"""Train/val split definitions: the official nuScenes splits, or a custom version's own split file."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
-SYNTH_VERSIONS = ("v1.0-synth",)
-# where `vad data synth` writes its split definition ({"train": [scene names], "val": [...]}), first found wins
-SYNTH_SPLIT_FILES = ("synth/splits.json", "v1.0-synth/splits.json", "splits.json")
+# A dataset of any other version "v1.0-<name>" (the synthetic world's default is "v1.0-synth") defines its own
+# splits in DATAROOT/<version>/splits.json: {"train": [scene names], "val": [...]}, as `vad data synth` writes.
+SPLIT_FILE = "splits.json"
+CUSTOM_VERSION_PATTERN = r"v1\.0-[A-Za-z0-9_.-]+"
 # official split names per real version: our split name -> nuscenes.utils.splits name
 _OFFICIAL = {
     "v1.0-mini": {"train": "mini_train", "val": "mini_val"},
@@ -24,20 +25,14 @@ def scene_splits(dataroot: Path, version: str, scene_names: list[str]) -> dict[s
 
         official = create_splits_scenes()
         return {ours: [n for n in official[theirs] if n in present] for ours, theirs in _OFFICIAL[version].items()}
-    if version in SYNTH_VERSIONS:
-        return _split_file(Path(dataroot), present)
-    raise ValueError(f"no split definition for version {version!r}; valid: {list(_OFFICIAL) + list(SYNTH_VERSIONS)}")
+    return _split_file(Path(dataroot) / version / SPLIT_FILE, present)
 
 
-def _split_file(root: Path, present: set[str]) -> dict[str, list[str]]:
+def _split_file(path: Path, present: set[str]) -> dict[str, list[str]]:
     from vad.data.nuscenes_source import DatasetError
 
-    for rel in SYNTH_SPLIT_FILES:
-        path = root / rel
-        if path.is_file():
-            break
-    else:
-        raise DatasetError(f"{root}: split definition missing; looked for {list(SYNTH_SPLIT_FILES)}")
+    if not path.is_file():
+        raise DatasetError(f"{path}: split definition missing (a dataset of a custom version defines its splits)")
     try:
         data = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
