@@ -1,0 +1,66 @@
+"""Camera images of a keyframe: the ground raster once per scene, then one pinhole render per camera.
+
+Uses the renderer of `vad.synth.ground` / `vad.synth.render`; where the renderer module is not there (a
+partial checkout), every image is plain grey so that the rest of the pipeline still runs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vad.synth.rig import Sensor
+from vad.synth.road_network import Tile
+
+GREY = 128
+
+
+def _renderer():
+    try:
+        from vad.synth.render import render_camera
+    except ModuleNotFoundError as e:
+        if e.name not in ("vad.synth.render", "vad.synth.ground"):
+            raise
+        return None
+    return render_camera
+
+
+def renderer_available() -> bool:
+    return _renderer() is not None
+
+
+def scene_ground(tile: Tile, bounds: tuple[float, float, float, float], seed: int, resolution: float):
+    """The tile's ground raster over `bounds` (xmin, ymin, xmax, ymax) [m], or None without a renderer."""
+    if _renderer() is None:
+        return None
+    from vad.synth.ground import rasterize_ground
+    from vad.synth.map_writer import _shapely_polys
+
+    drivable = [np.asarray(p.exterior.coords) for p in _shapely_polys(tile.drivable())]
+    crossings = [poly for poly, _, _ in tile.crossings]
+    markings = [(pts, "solid_yellow") for pts, _ in tile.road_dividers]
+    markings += [(pts, "dashed_white") for pts, _ in tile.lane_dividers]
+    markings += [(pts, "solid_white") for pts in tile.edges]
+    return rasterize_ground(drivable, crossings, markings, bounds, resolution, seed=seed)
+
+
+def render_views(
+    ground,
+    boxes: np.ndarray,  # (N, 7) world frame: x, y, z_centre, l, w, h, yaw
+    classes: list[str],
+    sensors: list[Sensor],
+    ego_to_world: np.ndarray,  # (4, 4)
+    size: tuple[int, int],  # (W, H) [px]
+) -> list[np.ndarray]:
+    """One (H, W, 3) uint8 image per camera sensor, in the order of `sensors` (the lidar is skipped)."""
+    w, h = size
+    render = _renderer()
+    out = []
+    for sensor in sensors:
+        if sensor.modality != "camera":
+            continue
+        if render is None or ground is None:
+            out.append(np.full((h, w, 3), GREY, dtype=np.uint8))
+            continue
+        cam_to_world = ego_to_world @ sensor.to_ego()
+        out.append(render(ground, boxes, classes, np.asarray(sensor.intrinsic), cam_to_world, w, h))
+    return out
