@@ -32,6 +32,7 @@ from vad.synth.render_styles import (
     FACE_LEFT,
     FACE_RIGHT,
     FACE_TOP,
+    parts,
     style_for,
     surface,
 )
@@ -292,7 +293,6 @@ def render_layers(
     if len(boxes) == 0:
         return CameraRender(np.clip(colour + 0.5, 0, 255).astype(np.uint8), depth, agent)
 
-    regions = _regions(_corners(boxes), R, o, K, near, width, height)  # (N, 4)
     casts = np.zeros(len(boxes), dtype=bool)
     if shadows:
         casts = (boxes[:, 2] - 0.5 * boxes[:, 5]) < 0.5
@@ -303,9 +303,19 @@ def render_layers(
             if u1 > u0 and v1 > v0:
                 _contact_shadow(colour, geo.t_map, rays, R, o, (v0, v1, u0, u1), boxes[i], lighting)
 
-    for i in np.flatnonzero((regions[:, 2] > regions[:, 0]) & (regions[:, 3] > regions[:, 1])):
-        x, y, z, ln, w, h, yaw = boxes[i]
-        u0, v0, u1, v1 = regions[i]
+    # each agent as its drawn part boxes (most agents: one), culled against the view as a whole
+    agent_regions = _regions(_corners(boxes), R, o, K, near, width, height)  # (N, 4)
+    in_view = (agent_regions[:, 2] > agent_regions[:, 0]) & (agent_regions[:, 3] > agent_regions[:, 1])
+    drawn = [(p, st, lift, i) for i in np.flatnonzero(in_view) for p, st, lift in parts(styles[i], boxes[i])]
+    if not drawn:
+        return CameraRender(np.clip(colour + 0.5, 0, 255).astype(np.uint8), depth, agent)
+    part_boxes = np.stack([d[0] for d in drawn])  # (M, 7)
+    regions = _regions(_corners(part_boxes), R, o, K, near, width, height)  # (M, 4)
+
+    for k in np.flatnonzero((regions[:, 2] > regions[:, 0]) & (regions[:, 3] > regions[:, 1])):
+        x, y, z, ln, w, h, yaw = part_boxes[k]
+        _, part_style, lift, i = drawn[k]
+        u0, v0, u1, v1 = regions[k]
         cy, sy = np.cos(yaw), np.sin(yaw)
         ox, oy, oz = o[0] - x, o[1] - y, o[2] - z
         ob = np.array([cy * ox + sy * oy, -sy * ox + cy * oy, oz])  # camera centre in the box frame
@@ -339,7 +349,7 @@ def render_layers(
         )
         local = (ob[:, None] + tn[None, :] * dbh).T  # (n, 3) [m] hit point in the box frame
         tint = 1.0 if instance_ids is None else _tint(instance_ids[i])
-        col, keep, glow = surface(styles[i], face, local, (ln, w, h), tint)
+        col, keep, glow = surface(part_style, face, local, (ln, w, h), tint, lift)
         if not keep.all():
             rr, cc, tn, face, axis, col, glow = (a[keep] for a in (rr, cc, tn, face, axis, col, glow))
             dbh = dbh[:, keep]

@@ -2,8 +2,9 @@
 
 The renderer (`vad.synth.render`) finds, for every pixel, which face of which oriented box it sees and where
 on that face; this module turns (class, face, local hit point) into an unshaded RGB colour and a keep mask
-(False = the ray passes by, e.g. beside a pedestrian's head or a cone's taper). Every agent keeps its box
-silhouette except those two small cut-outs, so a GT box projected into the image covers the drawn agent.
+(False = the ray passes by, e.g. beside a cone's taper or between a bicycle's wheels). Vehicles, barriers
+and cones fill their GT box (cones taper inside it); people and two-wheelers are a few part boxes inside
+theirs (`parts`), so a GT box projected into the image always covers the drawn agent.
 
 Local box frame: x forward (along the heading), y left, z up, origin at the box centre; faces are numbered
 FACE_* below. Colours are float RGB 0-255 before lighting.
@@ -21,6 +22,9 @@ FACE_FRONT, FACE_BACK, FACE_LEFT, FACE_RIGHT, FACE_TOP, FACE_BOTTOM = range(6)  
 
 STYLE_NAMES = DETECTION_CLASSES + ("other",)
 
+TROUSERS_RGB = (40, 46, 72)
+SKIN_RGB = (222, 180, 150)
+
 BASE_COLOUR = {  # RGB of each style's main surface
     "car": (40, 82, 192),
     "truck": (188, 36, 36),
@@ -33,6 +37,15 @@ BASE_COLOUR = {  # RGB of each style's main surface
     "pedestrian": (206, 48, 132),
     "traffic_cone": (255, 112, 0),
     "other": (128, 128, 128),
+    # parts of the agents drawn as several boxes (`parts`)
+    "pedestrian:leg": TROUSERS_RGB,
+    "pedestrian:torso": (206, 48, 132),
+    "pedestrian:head": SKIN_RGB,
+    "bicycle:frame": (20, 162, 150),
+    "motorcycle:frame": (124, 44, 156),
+    "bicycle:rider": (14, 90, 84),
+    "motorcycle:rider": (70, 26, 88),
+    "helmet": (22, 22, 22),
 }
 GLASS = (34, 44, 60)
 TYRE = (24, 24, 27)
@@ -40,9 +53,8 @@ HUB = (125, 125, 130)
 HEADLIGHT = (246, 242, 205)
 TAILLIGHT = (205, 22, 22)
 WHITE = (236, 236, 232)
-SKIN = (222, 180, 150)
+SKIN = SKIN_RGB
 HAIR = (52, 36, 26)
-TROUSERS = (40, 46, 72)
 
 _NUSCENES_PREFIXES = ("vehicle.", "human.", "movable_object.", "static_object.", "animal")
 
@@ -94,6 +106,7 @@ def surface(
     local: np.ndarray,  # (n, 3) [m] hit point in the box frame (centre origin)
     size: tuple[float, float, float],  # (ln, w, h) [m]
     tint: float = 1.0,  # brightness factor of this instance's main colour
+    lift: float = 0.0,  # [m] height of this part's bottom above the agent's bottom (for the occlusion shade)
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """-> (colour (n, 3) float32 RGB 0-255 before lighting, keep (n,) bool, glow (n,) bool: lamps, unshaded)."""
     if style not in BASE_COLOUR:
@@ -117,7 +130,7 @@ def surface(
     for lamp in (HEADLIGHT, TAILLIGHT):
         glow |= np.all(col == np.asarray(lamp, np.float32), axis=1)
     lit = col[glow]
-    col *= (0.72 + 0.28 * np.clip(zb / 0.35, 0.0, 1.0))[:, None]
+    col *= (0.72 + 0.28 * np.clip((zb + lift) / 0.35, 0.0, 1.0))[:, None]
     col[glow] = lit
     return col, keep, glow
 
@@ -185,26 +198,70 @@ def _barrier(col, keep, face, side, ends, lx, ly, zb, c, ln, w, h, tint):
     _paint(col, face == FACE_TOP, (215, 215, 210))
 
 
-def _pedestrian(col, keep, face, side, ends, lx, ly, zb, c, ln, w, h, tint):
-    _paint(col, c < 0.47, TROUSERS)
-    _paint(col, c < 0.05, (25, 25, 25))
-    head = c > 0.86
-    _paint(col, head, SKIN)
-    _paint(col, head & ((face == FACE_BACK) | (face == FACE_TOP) | (c > 0.95)), HAIR)
-    # the head is narrower than the shoulders: rays beside it pass by
-    lateral = np.where(ends, np.abs(ly) / (0.5 * w), np.abs(lx) / (0.5 * ln))
-    keep &= ~(head & (face != FACE_TOP) & (lateral > 0.5))
-    keep &= ~((face == FACE_TOP) & ((np.abs(lx) > 0.25 * ln) | (np.abs(ly) > 0.25 * w)))
+def _ped_leg(col, keep, face, side, ends, lx, ly, zb, c, ln, w, h, tint):
+    _paint(col, c < 0.1, (25, 25, 25))  # shoes
 
 
-def _two_wheeler(col, keep, face, side, ends, lx, ly, zb, c, ln, w, h, tint):
-    col[c > 0.55] *= 0.55  # the rider, darker than the frame
-    _paint(col, c > 0.88, (22, 22, 22))  # helmet
-    r = min(0.34, 0.5 * ln / 2.2, 0.25 * h)
-    _wheels(col, side, lx, zb, (0.5 * ln - r, -0.5 * ln + r), r)
-    lamp = (c > 0.38) & (c < 0.48) & (np.abs(ly) < 0.3 * w)
+def _ped_head(col, keep, face, side, ends, lx, ly, zb, c, ln, w, h, tint):
+    _paint(col, (face == FACE_BACK) | (face == FACE_TOP) | (c > 0.7), HAIR)
+
+
+def _frame(col, keep, face, side, ends, lx, ly, zb, c, ln, w, h, tint):
+    """A two-wheeler below its rider: wheels, a frame bar and a seat block are solid, the rest see-through."""
+    r = min(0.34, 0.5 * ln / 2.2, 0.45 * h)
+    centres = (0.5 * ln - r, -0.5 * ln + r)
+    _wheels(col, side, lx, zb, centres, r)
+    wheel = np.zeros_like(keep)
+    for cx in centres:
+        wheel |= (lx - cx) ** 2 + (zb - r) ** 2 < r * r
+    bar = (zb > 0.95 * r) & (zb < 0.95 * r + 0.12 * h) & (np.abs(lx) < 0.5 * ln - r)
+    seat = (zb > r) & (np.abs(lx) < 0.22 * ln)
+    keep &= ~(side & ~wheel & ~bar & ~seat)
+    keep &= ~(ends & (np.abs(ly) > 0.35 * w))  # seen end-on: a thin upright profile
+    _paint(col, ends & (zb < 1.8 * r), TYRE)
+    lamp = (c > 0.72) & (c < 0.86) & (np.abs(ly) < 0.25 * w)
     _paint(col, (face == FACE_FRONT) & lamp, HEADLIGHT)
     _paint(col, (face == FACE_BACK) & lamp, TAILLIGHT)
+
+
+# (part style, centre offset in the agent's box frame as fractions of (l, w, h), size as fractions)
+_PARTS = {
+    "pedestrian": (
+        ("pedestrian:leg", (0.0, 0.24, -0.265), (0.45, 0.3, 0.47)),
+        ("pedestrian:leg", (0.0, -0.24, -0.265), (0.45, 0.3, 0.47)),
+        ("pedestrian:torso", (0.0, 0.0, 0.165), (0.6, 1.0, 0.39)),
+        ("pedestrian:head", (0.0, 0.0, 0.43), (0.42, 0.4, 0.14)),
+    ),
+    "bicycle": (
+        ("bicycle:frame", (0.0, 0.0, -0.22), (1.0, 0.3, 0.56)),
+        ("bicycle:rider", (-0.08, 0.0, 0.2), (0.34, 0.9, 0.28)),
+        ("helmet", (-0.02, 0.0, 0.41), (0.16, 0.4, 0.18)),
+    ),
+    "motorcycle": (
+        ("motorcycle:frame", (0.0, 0.0, -0.22), (1.0, 0.45, 0.56)),
+        ("motorcycle:rider", (-0.08, 0.0, 0.2), (0.34, 0.9, 0.28)),
+        ("helmet", (-0.02, 0.0, 0.41), (0.16, 0.4, 0.18)),
+    ),
+}
+
+
+def parts(style: str, box: np.ndarray) -> list[tuple[np.ndarray, str, float]]:
+    """Boxes (7,) x, y, z, l, w, h, yaw drawn for one agent, each with its part style and its lift [m].
+
+    Most agents are their own box; people and two-wheelers are a few smaller boxes inside their GT box
+    (legs, torso, head; frame, rider, helmet), so their outline reads as a person or a rider.
+    """
+    spec = _PARTS.get(style)
+    if spec is None:
+        return [(box, style, 0.0)]
+    x, y, z, ln, w, h, yaw = box
+    c, s = np.cos(yaw), np.sin(yaw)
+    out = []
+    for name, (fx, fy, fz), (sl, sw, sh) in spec:
+        dx, dy, dz = fx * ln, fy * w, fz * h
+        part = np.array([x + c * dx - s * dy, y + s * dx + c * dy, z + dz, sl * ln, sw * w, sh * h, yaw])
+        out.append((part, name, (fz - 0.5 * sh + 0.5) * h))
+    return out
 
 
 def _cone(col, keep, face, side, ends, lx, ly, zb, c, ln, w, h, tint):
@@ -223,8 +280,9 @@ _STYLE_FUNCS = {
     "trailer": _trailer,
     "construction_vehicle": _construction,
     "barrier": _barrier,
-    "pedestrian": _pedestrian,
-    "bicycle": _two_wheeler,
-    "motorcycle": _two_wheeler,
+    "pedestrian:leg": _ped_leg,
+    "pedestrian:head": _ped_head,
+    "bicycle:frame": _frame,
+    "motorcycle:frame": _frame,
     "traffic_cone": _cone,
 }
