@@ -23,6 +23,7 @@ class SolveOutput:
     max_slack: float  # largest constraint slack of the final round (0 = all linearised rows held)
     converged: bool  # the solver reported success on its final round
     message: str = ""
+    earlier: tuple[np.ndarray, ...] = ()  # earlier rounds' plans that met all their rows, latest first
 
 
 class Backend(Protocol):

@@ -69,8 +69,8 @@ class FilterConfig:
     resample_spacing: float = 0.25  # [m] map polylines resampled to this spacing for the solver
     solver_buffer: float = 0.03  # [m] (and [rad]) added to every threshold inside the solver
     tolerance: float = 1e-3  # [m] / [rad] verifier tolerance on every limit
-    osqp_eps: float = 1e-5
-    osqp_max_iter: int = 4000
+    osqp_eps: float = 1e-4
+    osqp_max_iter: int = 1000
     nlp_max_iter: int = 200
 
     # --- fallback ------------------------------------------------------------------------------------

@@ -72,6 +72,11 @@ class SafetyFilter:
             if out.converged and np.all(np.isfinite(out.plan)):
                 candidate = out.plan
                 cand_v = verify(inp, candidate, cfg, tracks)
+                for earlier in out.earlier[:2] if not cand_v.ok else ():  # an SQP round can overshoot
+                    v = verify(inp, earlier, cfg, tracks)
+                    if v.ok:
+                        candidate, cand_v = earlier, v
+                        break
         except Exception as e:  # never raise: a backend failure becomes a fallback
             note = f"{type(e).__name__}: {e}"
         if cand_v is not None and cand_v.ok:

@@ -201,23 +201,23 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
     b_on = np.zeros((Cb, T, S), bool)
     mp = prep.boundaries
     if cfg.boundary and mp.count:
-        d, g = point_separation(ctr[:, :, None], yaw[:, :, None], hl, hw, mp.points[None, None])  # (T, S, N)
+        d, _ = point_separation(ctr[:, :, None], yaw[:, :, None], hl, hw, mp.points[None, None])  # (T, S, N)
         per = np.full((T, S, mp.count), np.inf)
         best = np.zeros((T, S, mp.count), int)
-        order = np.argsort(d, axis=-1)
         for e in range(mp.count):  # nearest point of each polyline
             m = mp.element == e
             idx = np.flatnonzero(m)
             j = np.argmin(d[..., idx], axis=-1)
             best[..., e] = idx[j]
             per[..., e] = np.take_along_axis(d[..., idx], j[..., None], -1)[..., 0]
-        del order
         bound = barrier_bound(mp.h0[None, None, :], times[..., None], cfg)  # (T, S, E)
         rank = np.argsort(per - bound, axis=-1)[..., :Cb]  # (T, S, k)
         k = rank.shape[-1]
         pts_idx = np.take_along_axis(best, rank, -1)  # (T, S, k)
         q = mp.points[pts_idx]  # (T, S, k, 2)
-        gg = np.take_along_axis(g, pts_idx[..., None].repeat(2, -1), -2)  # (T, S, k, 2) towards the ego
+        # the local half-plane of the polyline, on the side the ego started from: a plan that has already
+        # crossed is pulled back rather than pushed on (the point's own gradient would point away)
+        gg = mp.normals[pts_idx]  # (T, S, k, 2)
         need = cfg.boundary_margin + np.take_along_axis(bound, rank, -1) + buf
         b_a[:k] = np.moveaxis(gg, 2, 0)
         b_o[:k] = np.moveaxis((gg * q).sum(-1) + need, 2, 0)

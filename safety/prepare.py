@@ -22,6 +22,7 @@ from safety.tracks import Tracks, agent_tracks
 class MapPoints:
     points: np.ndarray  # (N, 2) [m]
     tangents: np.ndarray  # (N, 2) unit direction of the polyline at each point
+    normals: np.ndarray  # (N, 2) unit normal pointing to the side the ego's t0 footprint centre is on
     element: np.ndarray  # (N,) index of the polyline (0..E-1 among those kept)
     h0: np.ndarray  # (E,) t0 clearance per polyline: boundary distance minus margin [m]; divider unused
     count: int  # E
@@ -62,7 +63,7 @@ def _ego_pose_points(inp: FilterInput) -> np.ndarray:
 
 def _map_points(inp: FilterInput, label: int, cfg, centres: np.ndarray, reach: float,
                 ego_box: tuple[float, float], threshold: float) -> MapPoints:
-    pts, tans, elem, h0 = [], [], [], []
+    pts, tans, nrms, elem, h0 = [], [], [], [], []
     e = 0
     for p, lab, s in zip(inp.map_points, inp.map_labels, inp.map_scores):
         if lab != label or s < cfg.map_score_threshold:
@@ -72,15 +73,19 @@ def _map_points(inp: FilterInput, label: int, cfg, centres: np.ndarray, reach: f
         near = d <= reach
         if not near.any():
             continue
-        d0, _ = point_separation(np.array([inp.ego.rear_axle_to_center, 0.0]), np.zeros(1), *ego_box, q)
+        c0 = np.array([inp.ego.rear_axle_to_center, 0.0])
+        d0, _ = point_separation(c0, np.zeros(1), *ego_box, q)
         h0.append(float(d0.min()) - threshold)
         pts.append(q[near])
         tans.append(t[near])
+        nrm = np.stack([-t[near, 1], t[near, 0]], 1)
+        side = np.where(((c0 - q[near]) * nrm).sum(1) >= 0, 1.0, -1.0)
+        nrms.append(nrm * side[:, None])
         elem.append(np.full(int(near.sum()), e))
         e += 1
     if not pts:
-        return MapPoints(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, int), np.zeros(0), 0)
-    return MapPoints(np.vstack(pts), np.vstack(tans), np.concatenate(elem), np.asarray(h0), e)
+        return MapPoints(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, int), np.zeros(0), 0)
+    return MapPoints(np.vstack(pts), np.vstack(tans), np.vstack(nrms), np.concatenate(elem), np.asarray(h0), e)
 
 
 def prepare(inp: FilterInput, cfg, tracks: Tracks | None = None) -> Prepared:

@@ -137,6 +137,7 @@ class QPBackend:
         layout = layout_for(T, prep, cfg)
         plan = raw.copy() if start is None else np.asarray(start, np.float64).copy()
         soft, max_slack, it = False, 0.0, 0
+        feasible: list[np.ndarray] = []
         for it in range(1, cfg.sqp_iterations + 1):
             rows = linearize(prep, plan, cfg, layout)
             A_z, l_rows = constraint_rows(prep, plan, rows, layout, cfg)
@@ -153,6 +154,9 @@ class QPBackend:
             max_slack = float(res.x[nz:].max(initial=0.0))
             step = float(np.abs(new - plan).max())
             plan = new
+            if not soft:
+                feasible.append(new)
             if step < 1e-3:
                 break
-        return SolveOutput(plan, it, max_slack, True, "minimum-violation (soft) round" if soft else "")
+        return SolveOutput(plan, it, max_slack, True, "minimum-violation (soft) round" if soft else "",
+                           tuple(p for p in reversed(feasible[:-1] if not soft else feasible)))

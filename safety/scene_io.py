@@ -1,5 +1,6 @@
 """The JSON-lines scene format (docs/scene_format.md): one plan in a vectorized scene per line, and results.
 
+Readers ignore fields they do not know (a predictions line of `vad predict` is also a scene line).
 `scene_from_json` / `scene_to_json` convert one line's dict; `read_scenes` yields one entry per line and
 never stops at a bad line (its error names the file, the line and the field); `write_jsonl` writes under a
 temporary name and renames, so an interrupted run never leaves a half-written file behind.
@@ -60,12 +61,11 @@ def scene_from_json(d: dict) -> FilterInput:
     ego_d = _get(d, "ego", "")
     if not isinstance(ego_d, dict):
         raise SceneFormatError("ego: expected an object")
-    unknown = set(ego_d) - {"speed", "accel", "yaw_rate", "length", "width", "rear_axle_to_center"}
-    if unknown:
-        raise SceneFormatError(f"ego: unknown field(s) {sorted(unknown)}")
+    known = ("accel", "yaw_rate", "length", "width", "rear_axle_to_center")  # other fields are ignored
+    _get(ego_d, "speed", "ego")
     try:
-        ego = EgoState(speed=float(_get(ego_d, "speed", "ego")),
-                       **{k: float(v) for k, v in ego_d.items() if k != "speed"})
+        ego = EgoState(speed=float(ego_d["speed"]),
+                       **{k: float(ego_d[k]) for k in known if ego_d.get(k) is not None})
     except (TypeError, ValueError) as e:
         raise SceneFormatError(f"ego: not numeric ({e})") from e
     agents = d.get("agents", [])

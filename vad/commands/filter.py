@@ -1,0 +1,68 @@
+"""`vad filter`: run plans through the safety filter, JSON lines in, JSON lines out.
+
+    vad filter --scenes IN.jsonl --out OUT.jsonl [--backend qp|nlp] [--set filter.key=value]
+    vad filter --preds PREDS.jsonl --out FILTERED.jsonl     (a `vad predict` file: its lines are scene lines)
+
+A line that cannot be parsed becomes an `invalid_input` line with the reason (file, line, field); nothing is
+dropped. The output is written under a temporary name and renamed when complete.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    src = parser.add_mutually_exclusive_group(required=True)
+    src.add_argument("--scenes", metavar="IN.jsonl", help="scene lines (docs/scene_format.md)")
+    src.add_argument("--preds", metavar="PREDS.jsonl", help="predictions file of `vad predict`")
+    parser.add_argument("--out", required=True, metavar="OUT.jsonl", help="filtered plans, one line per input")
+    parser.add_argument("--backend", choices=("qp", "nlp"), default=None, help="overrides filter.backend")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    from collections import Counter
+    from pathlib import Path
+
+    import numpy as np
+    from tqdm import tqdm
+
+    from safety import FilterResult, FilterStatus, Margins, SafetyFilter
+    from safety.poses import trajectory
+    from safety.scene_io import read_scenes, result_to_json, write_jsonl
+    from vad.config import resolve_config
+
+    cfg = resolve_config(args.config, args.set).filter
+    if args.backend:
+        cfg = dataclasses.replace(cfg, backend=args.backend)
+    path = Path(args.scenes or args.preds)
+    if not path.is_file():
+        print(f"vad filter: {path}: no such file", file=sys.stderr)
+        return 2
+    filt = SafetyFilter(cfg)
+    counts: Counter = Counter()
+    nan = Margins(*(4 * [float("nan")]))
+
+    def results():
+        lines = read_scenes(path)
+        for line in tqdm(lines, desc=f"filter ({cfg.backend})", unit="plan", disable=args.quiet):
+            if line.scene is None:
+                plan = line.plan if line.plan is not None else np.zeros((0, 2))
+                r = FilterResult(line.token, cfg.backend, FilterStatus.INVALID_INPUT, trajectory(plan, 0.5), False,
+                                 0.0, 0, nan, nan, False, line.error)
+            else:
+                r = filt.filter(line.scene)
+            counts[r.status.value] += 1
+            yield result_to_json(r)
+
+    try:
+        n = write_jsonl(args.out, results())
+    except OSError as e:
+        print(f"vad filter: {path}: {e}", file=sys.stderr)
+        return 2
+    summary = ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
+    print(f"vad filter: {n} plans -> {args.out} ({summary})")
+    return 0
