@@ -195,3 +195,28 @@ def test_camera_inside_or_behind_and_empty_scenes():
     up = camera_to_ego(0.0, (0.0, 0.0, 1.5), pitch=-np.pi / 2 + 0.01)  # looking straight up: sky only
     sky = render_layers(GROUND, np.zeros((0, 7)), [], K, up, W, H)
     assert np.all(np.isinf(sky.depth)) and np.all(sky.image[..., 2] > sky.image[..., 0])
+
+
+@pytest.mark.parametrize(
+    "category, size",
+    [
+        ("human.pedestrian.adult", (0.7, 0.7, 1.75)),
+        ("vehicle.bicycle", (1.8, 0.6, 1.3)),
+        ("vehicle.motorcycle", (2.1, 0.8, 1.5)),
+        ("movable_object.trafficcone", (0.45, 0.45, 0.9)),
+        ("vehicle.truck", (7.5, 2.5, 3.0)),
+    ],
+)
+def test_every_drawn_pixel_lies_inside_the_projected_gt_box(category, size):
+    K, T = CAMERAS["yawed_pitched"]
+    centre = T[:3, 3] + 9.0 * T[:3, 2]
+    box = np.array([centre[0], centre[1], size[2] / 2, *size, 1.1])
+    layers = render_layers(GROUND, box[None], [category], K, T, W, H)
+    rows, cols = np.nonzero(layers.agent == 0)
+    uv = _project(_corners(box), K, T)
+    assert rows.size > 50
+    assert cols.min() >= np.floor(uv[:, 0].min()) and cols.max() <= np.ceil(uv[:, 0].max())
+    assert rows.min() >= np.floor(uv[:, 1].min()) and rows.max() <= np.ceil(uv[:, 1].max())
+    # and the agent covers the projection of its box centre
+    c = _project(box[None, :3], K, T)[0]
+    assert np.any(layers.agent[int(c[1]) - 2 : int(c[1]) + 3, int(c[0]) - 2 : int(c[0]) + 3] == 0)
