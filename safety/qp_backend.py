@@ -114,7 +114,7 @@ class _Problem:
             l = np.concatenate([l, np.zeros(m)])
             Ax = np.concatenate([Ax, np.ones(2 * m)])
         self.solver.update(q=q, l=l, Ax=Ax)
-        return self.solver.solve()
+        return self.solver.solve(raise_error=False)
 
 
 class QPBackend:

@@ -1,0 +1,164 @@
+"""The safety filter on hand-made scenes and edge cases, for each backend."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from safety import EgoState, FilterConfig, FilterInput, FilterStatus, SafetyFilter
+from safety.check import verify
+from safety.input import BOUNDARY
+from safety.scenarios import ALL, one_lane_road, scene, straight_plan
+
+BACKENDS = ["qp", "nlp"]
+TOL = FilterConfig().tolerance
+_FILTERS: dict = {}
+
+
+def make_filter(backend: str, **changes) -> SafetyFilter:
+    key = (backend, tuple(sorted(changes.items())))
+    if key not in _FILTERS:
+        _FILTERS[key] = SafetyFilter(FilterConfig(backend=backend, **changes))
+    return _FILTERS[key]
+
+
+def honest(f: SafetyFilter, inp: FilterInput, r) -> None:
+    """The reported margins are the verifier's margins of the returned trajectory."""
+    v = verify(inp, r.trajectory[:, :2], f.config)
+    for name in ("agent", "boundary", "direction", "collision"):
+        a, b = getattr(r.margins, name), getattr(v.margins, name)
+        assert (math.isinf(a) and math.isinf(b)) or a == pytest.approx(b, abs=1e-9), name
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_stopped_vehicle_brakes_and_stops_behind_it(backend):
+    f, inp = make_filter(backend), ALL["stopped_vehicle"]()
+    r = f.filter(inp)
+    assert r.status == FilterStatus.SOLVED, r.message
+    assert r.raw_margins.agent < 0 <= r.margins.agent + TOL
+    assert r.trajectory[-1, 3] < 0.5  # stopped (or nearly) by 3 s
+    assert r.trajectory[-1, 0] < 20.0 - 2.25 - 1.3 - 2.042 - 3.0 + 0.05  # behind the car with the 3 m margin
+    assert np.abs(r.trajectory[:, 1]).max() < 1.0  # no swerve in a one-lane road
+    honest(f, inp, r)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_cut_in(backend):
+    f, inp = make_filter(backend), ALL["cut_in"]()
+    r = f.filter(inp)
+    assert r.status == FilterStatus.SOLVED, r.message
+    assert r.raw_margins.agent < 0 and r.margins.agent >= -TOL and r.margins.collision > 0
+    assert r.trajectory[-1, 0] < inp.plan[-1, 0]  # yields by slowing down
+    honest(f, inp, r)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_boundary_close_on_the_right_shifts_left(backend):
+    f, inp = make_filter(backend), ALL["boundary_right"]()
+    r = f.filter(inp)
+    assert r.status == FilterStatus.SOLVED, r.message
+    assert r.raw_margins.boundary < 0 <= r.margins.boundary + TOL
+    # boundary at y = -1.6 ahead: the footprint edge must stay 1.0 m from it
+    assert r.trajectory[-1, 1] >= -1.6 + 1.0 + 1.85 / 2 - TOL
+    honest(f, inp, r)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_oncoming_divider_holds_the_heading(backend):
+    f, inp = make_filter(backend), ALL["oncoming_divider"]()
+    r = f.filter(inp)
+    assert r.status == FilterStatus.SOLVED, r.message
+    assert r.raw_margins.direction < 0 <= r.margins.direction + TOL
+    honest(f, inp, r)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_agent_touching_at_t0_is_relaxed_or_fallback(backend):
+    f, inp = make_filter(backend), ALL["touching_at_t0"]()
+    r = f.filter(inp)
+    assert r.status in (FilterStatus.RELAXED, FilterStatus.FALLBACK)
+    assert r.margins.collision < 0 and r.message  # honest: it still overlaps, and says why
+    assert r.trajectory.shape == (6, 4) and np.isfinite(r.trajectory).all()
+    honest(f, inp, r)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_safe_plan_comes_back_bit_for_bit(backend):
+    f, inp = make_filter(backend), ALL["free_road"]()
+    r = f.filter(inp)
+    assert r.status == FilterStatus.UNCHANGED and not r.intervened and r.iterations == 0
+    assert np.array_equal(r.trajectory[:, :2], inp.plan)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_no_agents_no_map(backend):
+    inp = FilterInput(plan=straight_plan(5.0), ego=EgoState(speed=5.0))
+    r = make_filter(backend).filter(inp)
+    assert r.status == FilterStatus.UNCHANGED
+    assert math.isinf(r.margins.agent) and math.isinf(r.margins.boundary)
+
+
+def test_narrow_corridor_t0_rule_and_infeasible():
+    """Boundaries 1.2 m from the centre line: the 1.0 m margin is short at t0 already."""
+    road = [(BOUNDARY, np.array([[-10.0, -1.2], [60.0, -1.2]])), (BOUNDARY, np.array([[-10.0, 1.2], [60.0, 1.2]]))]
+    inp = scene(straight_plan(5.0), 5.0, [], road)
+    r = make_filter("qp").filter(inp)  # never worse than t0 holds for the straight plan
+    assert r.status == FilterStatus.UNCHANGED and r.margins.boundary < 0
+    strict = make_filter("qp", t0_relaxation=False)
+    r = strict.filter(inp)  # taken literally, no plan fits the car
+    assert r.status in (FilterStatus.RELAXED, FilterStatus.FALLBACK)
+    assert r.margins.boundary < 0
+    honest(strict, inp, r)
+
+
+def test_centre_rule_option():
+    f = make_filter("qp", agent_rule="centre")
+    inp = ALL["stopped_vehicle"]()
+    r = f.filter(inp)
+    assert r.status == FilterStatus.SOLVED, r.message
+    ego_centre = r.trajectory[:, :2] + 1.3 * np.stack([np.cos(r.trajectory[:, 2]), np.sin(r.trajectory[:, 2])], 1)
+    assert (20.0 - ego_centre[:, 0] >= 3.0 - 0.01).all()  # centre-to-centre gap on the x axis
+
+
+def test_multimodal_option_uses_the_second_mode():
+    t = 0.5 * np.arange(1, 7)
+    inp = scene(straight_plan(8.0), 8.0, [([25.0, 6.0, 4.5, 1.9, 0.0], None)], one_lane_road(8.0))
+    trajs = np.zeros((1, 2, 6, 2))
+    trajs[0, 0] = np.stack([25.0 + 0 * t, 6.0 + 0 * t], 1)  # stays parked (likely)
+    trajs[0, 1] = np.stack([25.0 - 4.0 * t, 6.0 - 4.0 * t], 1)  # pulls out in front of the ego
+    inp = dataclasses.replace(inp, mode_trajs=trajs, mode_probs=np.array([[0.7, 0.3]]),
+                              mode_mask=np.ones((1, 2), bool))
+    assert make_filter("qp").filter(inp).status == FilterStatus.UNCHANGED
+    r = make_filter("qp", multimodal=True).filter(inp)
+    assert r.intervened and r.raw_margins.agent < 0
+
+
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        (lambda i: dataclasses.replace(i, plan=np.where(np.arange(12).reshape(6, 2) == 5, np.nan, i.plan)), "plan"),
+        (lambda i: dataclasses.replace(i, agent_boxes=i.agent_boxes * np.inf), "agents.box"),
+        (lambda i: dataclasses.replace(i, map_points=(np.zeros((3, 2)),) + i.map_points[1:]), "map[0].points"),
+        (lambda i: dataclasses.replace(i, map_points=(np.zeros((1, 2)),) + i.map_points[1:]), "map[0].points"),
+        (lambda i: dataclasses.replace(i, mode_trajs=i.mode_trajs[:, :, :4]), "agents.modes.traj"),
+        (lambda i: dataclasses.replace(i, plan=i.plan * 1e6), "plan"),
+        (lambda i: dataclasses.replace(i, dt=-0.5), "dt"),
+        (lambda i: dataclasses.replace(i, ego=EgoState(speed=float("nan"))), "ego.speed"),
+        (lambda i: dataclasses.replace(i, agent_scores=np.array([1.5])), "agents.score"),
+    ],
+)
+def test_invalid_input_names_the_field(change, field):
+    inp = change(ALL["stopped_vehicle"]())
+    r = make_filter("qp").filter(inp)
+    assert r.status == FilterStatus.INVALID_INPUT
+    assert r.message.startswith(field), r.message
+    assert np.array_equal(r.trajectory[:, :2], np.asarray(inp.plan), equal_nan=True)
+
+
+def test_batch_call():
+    f = make_filter("qp")
+    inputs = [mk() for mk in ALL.values()]
+    results = f.filter_batch(inputs)
+    assert [r.token for r in results] == [i.token for i in inputs]
+    assert all(r.solve_ms > 0 for r in results)
