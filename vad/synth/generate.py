@@ -37,8 +37,13 @@ class SynthSummary:
     seconds: float  # wall time
 
 
+VERSION_PATTERN = r"v1\.0-[A-Za-z0-9_.-]+"  # the same rule as the converter's (vad.data.splits)
+
+
 def check_version(version: str) -> None:
-    if not version.startswith("v1.0-") or len(version) <= len("v1.0-") or "/" in version or version in OFFICIAL_VERSIONS:
+    import re
+
+    if not re.fullmatch(VERSION_PATTERN, version) or version in OFFICIAL_VERSIONS:
         raise ValueError(
             f"invalid dataset version {version!r}: use 'v1.0-<name>' (default 'v1.0-synth'); the official "
             f"releases {OFFICIAL_VERSIONS} are not allowed, their split lists name real scenes"
