@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -122,3 +123,58 @@ def test_results_json_round_trips_through_the_devkit_loader(tmp_path):
     np.testing.assert_allclose(car.velocity, [5 * math.cos(yaw0), 5 * math.sin(yaw0)])
     assert car.attribute_name == "vehicle.moving" and ped.attribute_name == "pedestrian.standing"
     assert car.detection_name == "car" and ped.detection_score == pytest.approx(0.6)
+
+
+SCENE = (
+    Path(__file__).resolve().parents[2]
+    / "shared"
+    / "data"
+    / "nuscenes-mini-scenarionet"
+    / "sd_nuscenes_v1.0-mini_scene-0757.pkl"
+)
+
+
+def _gt_as_line(kf) -> dict:
+    """A predictions-file line that repeats the GT (one mode per agent; its GT future, held where missing)."""
+    agents = []
+    for i in range(len(kf.labels)):
+        fut = kf.agent_future[i].copy()
+        for t in range(len(fut)):
+            if not kf.agent_future_mask[i, t]:
+                fut[t] = fut[t - 1] if t else kf.boxes[i, :2]
+        agents.append(
+            {
+                "box3d": kf.boxes[i].tolist(),
+                "score": 0.9,
+                "label": DETECTION_CLASSES[kf.labels[i]],
+                "modes": [{"prob": 1.0, "traj": fut.tolist()}],
+            }
+        )
+    maps = [
+        {"label": ("divider", "ped_crossing", "boundary")[lab], "score": 0.9, "points": pts.tolist()}
+        for pts, lab in zip(kf.map_points, kf.map_labels, strict=True)
+    ]
+    return {"token": kf.sample_token, "agents": agents, "map": maps}
+
+
+@pytest.mark.skipif(not SCENE.is_file(), reason=f"real nuScenes data not found at {SCENE}")
+def test_perception_metrics_of_the_gt_as_prediction_on_a_real_scene(tmp_path):
+    from eval.metrics.perception import PerceptionMetrics
+    from vad.data.scenarionet import keyframes, load_scenario
+
+    pm = PerceptionMetrics()
+    for kf in list(keyframes(load_scenario(SCENE)))[::4]:
+        pm.add(_gt_as_line(kf), kf)
+    out = pm.compute()
+    assert (
+        out["map_ap_divider"] == 1.0
+        and out["map_ap_boundary"] == 1.0
+        and math.isnan(out["map_ap_ped_crossing"])
+    )
+    assert out["motion_minade_car"] == pytest.approx(0.0) and out["motion_epa_car"] == pytest.approx(1.0)
+    path = pm.write_detection_json(tmp_path / "det.json")
+    from nuscenes.eval.common.loaders import load_prediction
+    from nuscenes.eval.detection.data_classes import DetectionBox
+
+    loaded, _ = load_prediction(str(path), 500, DetectionBox)
+    assert len(loaded.sample_tokens) == len(pm.detections)

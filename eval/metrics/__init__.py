@@ -14,4 +14,5 @@ Perception:
     map_ap            map mAP by Chamfer distance (MapTR / VAD)
     motion            minADE / minFDE / miss rate / EPA (VAD)
     detection         nuScenes results JSON and the devkit's DetectionEval (mAP / NDS)
+    perception        the three above fed from predictions-file lines and their scene records
 """
