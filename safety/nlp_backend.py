@@ -1,0 +1,160 @@
+"""The NLP backend: CasADi + IPOPT, warm-started from the QP backend's solution.
+
+Same rows as the QP (safety.linearize: separating directions, offsets, divider cones, chosen around the
+current iterate), but the ego pose is exact: the heading u_t = (dp_t + delta u_ref) / |...| turns the
+footprint and moves its centre with the plan (delta = 0.1 m keeps it defined while stopped, where it
+follows the reference heading), speeds are |dp_t| / dt, heading changes are atan2 of consecutive headings,
+curvature and lateral acceleration are bounded on the exact arc. Every row has a slack priced at
+`slack_weight`. One `nlpsol` (expand=True, SX) per (horizon, capacity), with all numbers as parameters;
+each call only passes new parameter values, bounds and the warm start. IPOPT from a cold start at the raw
+plan fails on hard scenes; from the QP solution it converges.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from safety.backend import SolveOutput
+from safety.linearize import Layout, linearize
+from safety.objective import cost_matrix
+from safety.prepare import Prepared
+from safety.qp_backend import QPBackend, layout_for
+
+DELTA = 0.1  # [m] heading regularisation
+EPS = 1e-6
+
+
+def _sabs(x):
+    return ca.sqrt(x * x + EPS)
+
+
+class _NLP:
+    def __init__(self, layout: Layout, cfg):
+        T = layout.horizon
+        R, D = layout.sep_rows, layout.dir_rows
+        self.R, self.D, self.T = R, D, T
+        z = ca.SX.sym("z", 2 * T)
+        raw = ca.SX.sym("raw", 2 * T)
+        a = ca.SX.sym("a", R, 2)
+        o = ca.SX.sym("o", R)
+        hl = ca.SX.sym("hl", R)
+        hw = ca.SX.sym("hw", R)
+        rot = ca.SX.sym("rot", R)
+        dd = ca.SX.sym("dd", D, 2)
+        dtan = ca.SX.sym("dtan", D)
+        uref = ca.SX.sym("uref", T, 2)
+        scal = ca.SX.sym("scal", 4)  # dt, speed0, accel0, rear_axle_to_center
+        dt, v0, a0, rc = scal[0], scal[1], scal[2], scal[3]
+        p = [z[2 * t:2 * t + 2] for t in range(T)]
+        prev = [ca.DM.zeros(2)] + p[:-1]
+        dp = [p[t] - prev[t] for t in range(T)]
+        u = []
+        for t in range(T):
+            w = dp[t] + DELTA * uref[t, :].T
+            u.append(w / ca.sqrt(ca.dot(w, w) + EPS))
+        t_idx, alpha = layout.row_steps()
+        g = []
+        for r in range(R):  # separation rows
+            t, al = int(t_idx[r]), float(alpha[r])
+            pos = (1 - al) * prev[t] + al * p[t]
+            ut = u[t]
+            ar = a[r, :].T
+            c = pos + rc * ut
+            he_rot = hl[r] * _sabs(ca.dot(ar, ut)) + hw[r] * _sabs(-ar[0] * ut[1] + ar[1] * ut[0])
+            he_fix = hl[r] * _sabs(ar[0]) + hw[r] * _sabs(ar[1])
+            g.append(ca.dot(ar, c) - (rot[r] * he_rot + (1 - rot[r]) * he_fix) - o[r])
+        td = np.tile(np.arange(T), layout.divider_slots)
+        for k in range(D):  # direction cones
+            d = dd[k, :].T
+            m = ca.vertcat(-d[1], d[0])
+            g.append(ca.dot(dtan[k] * d - m, dp[int(td[k])]))
+        for k in range(D):
+            d = dd[k, :].T
+            m = ca.vertcat(-d[1], d[0])
+            g.append(ca.dot(dtan[k] * d + m, dp[int(td[k])]))
+        length = [ca.sqrt(ca.dot(dp[t], dp[t]) + EPS) for t in range(T)]
+        v = [length[t] / dt for t in range(T)]
+        vv = [v0] + v
+        acc = [(vv[t + 1] - vv[t]) / dt for t in range(T)]
+        aa = [a0] + acc
+        jerk = [(aa[t + 1] - aa[t]) / dt for t in range(T)]
+        u_prev = [ca.DM([1.0, 0.0])] + u[:-1]
+        kin = []
+        for t in range(T):
+            dth = ca.atan2(u_prev[t][0] * u[t][1] - u_prev[t][1] * u[t][0], ca.dot(u_prev[t], u[t]))
+            arc = 0.5 * (length[t] + (length[t - 1] if t else 0.0))
+            vbar = 0.5 * (vv[t] + vv[t + 1])
+            kin += [cfg.max_speed - v[t], ca.dot(u_prev[t], dp[t]),
+                    acc[t] - cfg.min_accel, cfg.max_accel - acc[t], cfg.max_jerk - jerk[t], cfg.max_jerk + jerk[t],
+                    cfg.max_curvature * arc - dth, cfg.max_curvature * arc + dth,
+                    cfg.max_lat_accel * arc - vbar**2 * dth, cfg.max_lat_accel * arc + vbar**2 * dth]
+        self.n_kin = len(kin)
+        g = g + kin
+        self.m = len(g)
+        s = ca.SX.sym("s", self.m)
+        H = cost_matrix(T, cfg)
+        e = z - raw
+        f = ca.mtimes([e.T, ca.DM(H), e]) + cfg.slack_weight * ca.sum1(s) + 1e-2 * ca.dot(s, s)
+        params = ca.vertcat(raw, ca.vec(a), o, hl, hw, rot, ca.vec(dd), dtan, ca.vec(uref), scal)
+        self.g_fun = ca.Function("g", [z, params], [ca.vertcat(*g)])
+        opts = {"expand": True, "print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                "ipopt.max_iter": cfg.nlp_max_iter, "ipopt.tol": 1e-7, "ipopt.acceptable_tol": 1e-5,
+                "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-4}
+        self.solver = ca.nlpsol("safety_nlp", "ipopt",
+                                {"x": ca.vertcat(z, s), "p": params, "f": f, "g": ca.vertcat(*g) + s}, opts)
+
+    def params(self, raw, rows, inp) -> np.ndarray:
+        return np.concatenate([raw.reshape(-1), rows.sep_a.reshape(-1, order="F"), rows.sep_o, rows.sep_hl,
+                               rows.sep_hw, rows.sep_rot.astype(float), rows.dir_d.reshape(-1, order="F"),
+                               rows.dir_tan, rows.heading.reshape(-1, order="F"),
+                               [inp.dt, inp.ego.speed, inp.ego.accel, inp.ego.rear_axle_to_center]])
+
+
+class NLPBackend:
+    name = "nlp"
+
+    def __init__(self, cfg):
+        self.cfg = cfg
+        self.qp = QPBackend(cfg)
+        self._problems: dict[Layout, _NLP] = {}
+
+    def solve(self, prep: Prepared, cfg) -> SolveOutput:
+        inp = prep.inp
+        raw = np.asarray(inp.plan, np.float64)
+        T = len(raw)
+        layout = layout_for(T, prep, cfg)
+        if layout not in self._problems:
+            self._problems[layout] = _NLP(layout, cfg)
+        nlp = self._problems[layout]
+        warm = self.qp.solve(prep, cfg)
+        plan = warm.plan if warm.converged else raw.copy()
+        iterations, plans, ok, msg = warm.iterations, [], False, ""
+        for _ in range(2):  # outer rounds: rows re-chosen around the NLP's own solution
+            rows = linearize(prep, plan, cfg, layout)
+            par = nlp.params(raw, rows, inp)
+            g0 = np.asarray(nlp.g_fun(plan.reshape(-1), par)).reshape(-1)
+            on = np.concatenate([rows.sep_on, rows.dir_on, rows.dir_on, np.full(nlp.n_kin, cfg.kinematics)])
+            buf = np.concatenate([np.full(nlp.R, 0.0), np.zeros(2 * nlp.D), np.full(nlp.n_kin, cfg.solver_buffer)])
+            lbg = np.where(on, buf, -np.inf)
+            s0 = np.where(on, np.maximum(buf - g0, 0.0), 0.0)
+            x0 = np.concatenate([plan.reshape(-1), s0])
+            lbx = np.concatenate([np.full(2 * T, -np.inf), np.zeros(nlp.m)])
+            res = nlp.solver(x0=x0, p=par, lbg=lbg, ubg=np.inf, lbx=lbx, ubx=np.inf)
+            stats = nlp.solver.stats()
+            iterations += int(stats.get("iter_count", 0))
+            x = np.asarray(res["x"]).reshape(-1)
+            ok = bool(stats.get("success", False)) and np.all(np.isfinite(x))
+            msg = "" if ok else f"ipopt: {stats.get('return_status', 'failed')}"
+            if not ok:
+                break
+            new = x[:2 * T].reshape(T, 2)
+            plans.append(new)
+            step = float(np.abs(new - plan).max())
+            plan = new
+            if step < 1e-3:
+                break
+        if not plans:
+            return SolveOutput(plan, iterations, np.inf, False, msg)
+        return SolveOutput(plans[-1], iterations, float(x[2 * T:].max(initial=0.0)), True, msg,
+                           tuple(reversed(plans[:-1])))
