@@ -1,0 +1,104 @@
+"""The independent verifier: margins by hand, sub-step (anti-tunnelling) checks, kinematics, the t0 rule."""
+
+import math
+
+import numpy as np
+import pytest
+
+from safety import EgoState, FilterConfig, FilterInput
+from safety.check import barrier_bound, trajectory_collisions, verify
+from safety.input import BOUNDARY, DIVIDER
+from safety.kinematics import kinematic_violations
+from safety.scenarios import scene, straight_plan
+
+CFG = FilterConfig()
+
+
+def test_margins_by_hand():
+    """Stationary ego, a car 20 m ahead, a boundary 3 m to the right, a divider along the lane 2 m left."""
+    plan = np.zeros((6, 2))
+    road = [(BOUNDARY, np.array([[-10.0, -3.0], [40.0, -3.0]])), (DIVIDER, np.array([[-10.0, 2.0], [40.0, 2.0]]))]
+    inp = scene(plan, 0.0, [([20.0, 0.0, 4.5, 1.9, 0.0], None)], road)
+    v = verify(inp, plan, CFG)
+    front = 1.3 + 4.084 / 2 + 3.0  # inflated footprint front [m]
+    assert v.margins.agent == pytest.approx(20.0 - 2.25 - front, abs=1e-6)
+    assert v.margins.collision == pytest.approx(20.0 - 2.25 - 1.3 - 4.084 / 2, abs=1e-6)
+    assert v.margins.boundary == pytest.approx(3.0 - 1.85 / 2 - 1.0, abs=1e-6)
+    assert v.margins.direction == pytest.approx(CFG.max_heading_error, abs=1e-6)  # parallel, within 2 m
+    assert v.ok
+
+
+def test_direction_margin_of_a_crossing_heading():
+    ang = np.radians(50.0)
+    plan = np.stack([np.arange(1, 7) * np.cos(ang), np.arange(1, 7) * np.sin(ang)], 1)
+    inp = scene(plan, 2.0, [], [(DIVIDER, np.array([[40.0, 1.0], [-10.0, 1.0]]))])
+    v = verify(inp, plan, CFG)
+    assert v.margins.direction == pytest.approx(CFG.max_heading_error - ang, abs=1e-6)
+    assert not v.ok and any(f.startswith("direction") for f in v.failures)
+
+
+def test_sub_steps_catch_tunnelling():
+    """20 m/s past a thin static box between two waypoints: only the sub-steps see it."""
+    plan = straight_plan(20.0)
+    boxes = np.array([[[15.0, 0.0]] * 7])  # (1, T+1, 2) static, t0 included
+    yaws = np.zeros((1, 7))
+    sizes = np.array([[0.3, 3.0]])
+    hit_fine = trajectory_collisions(plan, boxes, yaws, sizes, substeps=4)
+    hit_coarse = trajectory_collisions(plan, boxes, yaws, sizes, substeps=1)
+    assert hit_fine.any() and not hit_coarse.any()
+
+
+def test_trajectory_collisions_is_heading_aware():
+    """A box beside the ego's path: a straight pass clears it, the same positions turned 45 degrees do not."""
+    plan = np.stack([np.arange(1, 7) * 2.0, np.zeros(6)], 1)
+    boxes = np.array([[[6.0, 2.2]] * 7])
+    yaws, sizes = np.zeros((1, 7)), np.array([[4.0, 1.8]])
+    straight = np.column_stack([plan, np.zeros(6)])
+    turned = np.column_stack([plan, np.full(6, np.pi / 4)])
+    assert not trajectory_collisions(straight, boxes, yaws, sizes).any()
+    assert trajectory_collisions(turned, boxes, yaws, sizes).any()
+    valid = np.zeros((1, 7), bool)
+    assert not trajectory_collisions(turned, boxes, yaws, sizes, valid).any()
+
+
+def test_kinematic_limits():
+    t = 0.5 * np.arange(1, 7)
+    hard_accel = np.stack([5.0 * t + 2.0 * t**2, 0 * t], 1)  # 4 m/s^2
+    assert any(k.startswith("accel") for k in kinematic_violations(hard_accel, 0.5, 5.0, 4.0, CFG, 1e-3))
+    back = np.stack([-1.0 * t, 0 * t], 1)
+    assert "reversing" in kinematic_violations(back, 0.5, 0.0, 0.0, CFG, 1e-3)
+    assert kinematic_violations(straight_plan(8.0), 0.5, 8.0, 0.0, CFG, 1e-3) == []
+    too_fast = straight_plan(25.0)
+    assert any(k.startswith("speed") for k in kinematic_violations(too_fast, 0.5, 25.0, 0.0, CFG, 1e-3))
+
+
+def test_barrier_bound():
+    assert barrier_bound(np.array(0.5), np.arange(3), CFG).tolist() == [0.0, 0.0, 0.0]
+    assert barrier_bound(np.array(-1.0), np.arange(3), CFG).tolist() == [-1.0, -1.0, -1.0]
+    cfg = FilterConfig(barrier_rate=0.5)
+    assert barrier_bound(np.array(-1.0), np.arange(3), cfg).tolist() == [-1.0, -0.5, -0.25]
+    strict = FilterConfig(t0_relaxation=False)
+    assert barrier_bound(np.array(-1.0), np.arange(3), strict).tolist() == [0.0, 0.0, 0.0]
+
+
+def test_t0_rule_on_a_queue():
+    """Stopped 2 m behind a stopped car: short of the 3 m at t0; standing still passes, creeping closer not."""
+    inp = scene(np.zeros((6, 2)), 0.0, [([8.0, 0.0, 4.5, 1.9, 0.0], None)], [])
+    v = verify(inp, inp.plan, CFG)
+    assert v.t0.agent < 0 and v.ok
+    creep = np.stack([np.linspace(0.1, 0.6, 6), np.zeros(6)], 1)
+    v = verify(inp, creep, CFG)
+    assert not v.ok and any(f.startswith("agent") for f in v.failures)
+
+
+def test_switched_off_constraints_are_reported_not_enforced():
+    inp = scene(straight_plan(8.0), 8.0, [([12.0, 0.0, 4.5, 1.9, 0.0], None)], [])
+    cfg = FilterConfig(agents=False)
+    v = verify(inp, inp.plan, cfg)
+    assert v.ok and v.margins.collision < 0
+
+
+def test_no_scene_margins_are_infinite():
+    inp = FilterInput(plan=straight_plan(5.0), ego=EgoState(speed=5.0))
+    v = verify(inp, inp.plan, CFG)
+    assert v.ok and all(math.isinf(getattr(v.margins, k)) for k in ("agent", "boundary", "direction"))

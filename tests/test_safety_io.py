@@ -1,0 +1,113 @@
+"""The JSON-lines scene format, results, and `vad filter` end to end."""
+
+import json
+
+import numpy as np
+import pytest
+
+from safety import FilterConfig, FilterStatus, SafetyFilter
+from safety.scenarios import ALL
+from safety.scene_io import (SceneFormatError, read_scenes, result_from_json, result_to_json, scene_from_json,
+                             scene_to_json, write_jsonl)
+from vad.cli import main
+
+
+def test_scene_round_trip():
+    for mk in ALL.values():
+        inp = mk()
+        back = scene_from_json(json.loads(json.dumps(scene_to_json(inp))))
+        assert back.token == inp.token and back.ego == inp.ego
+        assert np.array_equal(back.plan, inp.plan)
+        assert np.array_equal(back.agent_boxes, inp.agent_boxes)
+        assert np.array_equal(back.mode_trajs[back.mode_mask], inp.mode_trajs[inp.mode_mask])
+        assert all(np.array_equal(a, b) for a, b in zip(back.map_points, inp.map_points))
+        assert np.array_equal(back.map_labels, inp.map_labels)
+
+
+def test_optional_fields_and_unknown_fields():
+    d = {"token": "t", "ego": {"speed": 3.0, "velocity": [3.0, 0.0]}, "plan": [[1.5, 0.0], [3.0, 0.0]],
+         "extra": 1}
+    inp = scene_from_json(d)
+    assert inp.ego.length == 4.084 and inp.ego.accel == 0.0 and inp.dt == 0.5
+    assert inp.num_agents == 0 and len(inp.map_points) == 0
+
+
+@pytest.mark.parametrize(
+    "d, fragment",
+    [
+        ({"ego": {"speed": 1.0}}, "plan: missing"),
+        ({"plan": [[1, 2]], "ego": {}}, "ego.speed: missing"),
+        ({"plan": [1, 2], "ego": {"speed": 1}}, "plan: shape"),
+        ({"plan": [[1, 2]], "ego": {"speed": 1}, "agents": [{"box": [1, 2, 3]}]}, "agents[0].box"),
+        ({"plan": [[1, 2]], "ego": {"speed": 1}, "map": [{"label": "kerb", "points": [[0, 0], [1, 1]]}]},
+         "map[0].label"),
+        ({"plan": [[1, 2]], "ego": {"speed": 1},
+          "agents": [{"box": [1, 2, 3, 4, 0], "modes": [{"prob": 1, "traj": [[0, 0], [1, 1]]}]}]},
+         "agents[0].modes[0].traj"),
+    ],
+)
+def test_format_errors_name_the_field(d, fragment):
+    with pytest.raises(SceneFormatError, match=fragment.replace("[", r"\[").replace("]", r"\]")):
+        scene_from_json(d)
+
+
+def test_result_round_trip():
+    r = SafetyFilter(FilterConfig()).filter(ALL["stopped_vehicle"]())
+    d = json.loads(json.dumps(result_to_json(r)))
+    assert d["status"] == "solved" and d["backend"] == "qp" and len(d["trajectory"]) == 6
+    assert d["margins"]["direction"] is None  # no divider near: JSON null for "nothing applies"
+    back = result_from_json(d)
+    assert back.status == FilterStatus.SOLVED
+    assert np.allclose(back.trajectory, r.trajectory) and back.margins.agent == pytest.approx(r.margins.agent)
+
+
+def test_write_is_atomic(tmp_path):
+    out = tmp_path / "x.jsonl"
+
+    def rows():
+        yield {"a": 1}
+        raise RuntimeError("interrupted")
+
+    with pytest.raises(RuntimeError):
+        write_jsonl(out, rows())
+    assert not out.exists() and not list(tmp_path.iterdir())
+
+
+def _write_scenes(path):
+    lines = [json.dumps(scene_to_json(mk())) for mk in ALL.values()]
+    lines.append('{"token": "broken", "plan": [[1, 2]], "ego": {}}')
+    lines.append("not json at all")
+    d = scene_to_json(ALL["free_road"]())
+    d["token"], d["plan"][1][0] = "nan", float("nan")
+    lines.append(json.dumps(d))
+    path.write_text("\n".join(lines) + "\n")
+    return len(lines)
+
+
+def test_read_scenes_keeps_bad_lines(tmp_path):
+    path = tmp_path / "in.jsonl"
+    n = _write_scenes(path)
+    got = list(read_scenes(path))
+    assert len(got) == n
+    bad = [g for g in got if g.scene is None]
+    assert [g.token for g in bad] == ["broken", ""]
+    assert "in.jsonl:" in bad[0].error and "ego.speed" in bad[0].error
+
+
+@pytest.mark.parametrize("flag", ["--scenes", "--preds"])
+def test_vad_filter_command(tmp_path, flag, capsys):
+    src, out = tmp_path / "in.jsonl", tmp_path / "out.jsonl"
+    n = _write_scenes(src)
+    assert main(["filter", flag, str(src), "--out", str(out), "--quiet", "--set", "filter.sqp_iterations=4"]) == 0
+    rows = [json.loads(x) for x in out.read_text().splitlines()]
+    assert len(rows) == n
+    status = {r["token"]: r["status"] for r in rows}
+    assert status["free_road"] == "unchanged" and status["stopped_vehicle"] == "solved"
+    assert status["broken"] == "invalid_input" and status["nan"] == "invalid_input"
+    assert "invalid_input 3" in capsys.readouterr().out
+
+
+def test_vad_filter_bad_config_key(tmp_path):
+    src = tmp_path / "in.jsonl"
+    _write_scenes(src)
+    assert main(["filter", "--scenes", str(src), "--out", str(tmp_path / "o.jsonl"), "--set", "filter.nope=1"]) == 2
