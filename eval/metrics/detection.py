@@ -108,7 +108,10 @@ def detection_eval(
     output_dir: str | os.PathLike,
     config_name: str = "detection_cvpr_2019",
 ) -> dict[str, float]:
-    """Run the devkit's DetectionEval; {det_map, det_nds, det_ap_<class>, det_<tp error>}.
+    """Run the devkit's DetectionEval; {det_map, det_nds, det_ap_<class>, det_<tp error>[_<class>]}.
+
+    The mean TP errors count a class without GT as error 1 (the devkit's rule), so on a small data set
+    the per-class errors (`det_trans_err_car`, ...) are the informative ones.
 
     nusc: a `nuscenes.NuScenes`; eval_set: a split name the devkit knows, e.g. "mini_val", "val".
     """
@@ -122,4 +125,6 @@ def detection_eval(
     out = {"det_map": float(summary["mean_ap"]), "det_nds": float(summary["nd_score"])}
     out.update({f"det_ap_{k}": float(v) for k, v in summary["mean_dist_aps"].items()})
     out.update({f"det_{k}": float(v) for k, v in summary["tp_errors"].items()})
+    for cls, errors in summary["label_tp_errors"].items():
+        out.update({f"det_{k}_{cls}": float(v) for k, v in errors.items()})
     return out
