@@ -78,6 +78,18 @@ def test_first_keyframe_matches_the_official_annotation(scene0061):
     )
     kf = next(keyframes(scene0061, x_range=None, y_range=None))
     assert collections.Counter(DETECTION_CLASSES[c] for c in kf.labels) == official
+    # every box, taken to the global frame, is the official annotation (LiDAR-frame boxes of the same sample)
+    lidar_to_global = np.asarray(sample["ego2global"]) @ np.asarray(sample["lidar_points"]["lidar2ego"])
+    lidar_yaw = math.atan2(lidar_to_global[1, 0], lidar_to_global[0, 0])
+    ego_yaw = math.atan2(kf.ego_to_global[1, 0], kf.ego_to_global[0, 0])
+    centres = (kf.ego_to_global @ np.column_stack([kf.boxes[:, :3], np.ones(len(kf.boxes))]).T).T[:, :2]
+    for inst in (i for i in sample["instances"] if i["bbox_label_3d"] >= 0):
+        b = np.asarray(inst["bbox_3d"])  # x, y, z, l, w, h, yaw in the LiDAR frame
+        j = int(np.argmin(np.linalg.norm(centres - (lidar_to_global @ np.append(b[:3], 1.0))[:2], axis=1)))
+        np.testing.assert_allclose(centres[j], (lidar_to_global @ np.append(b[:3], 1.0))[:2], atol=1e-3)
+        np.testing.assert_allclose(kf.boxes[j, 3:6], b[3:6], atol=1e-3)
+        yaw_err = (kf.boxes[j, 6] + ego_yaw - (b[6] + lidar_yaw) + np.pi) % (2 * np.pi) - np.pi
+        assert abs(yaw_err) < 1e-3
     # the ego position is the rear axle (nuScenes ego_pose): within 0.3 m, not 1.3 m ahead as a box centre
     ego2global = np.asarray(sample["ego2global"])
     offset = np.linalg.inv(ego2global) @ np.append(kf.ego_to_global[:3, 3], 1.0)
