@@ -563,6 +563,7 @@ def to_records(scenario: Scenario) -> list[SceneRecord]:
                     "location": scenario.location,
                     "scenario_file": Path(scenario.source).name,
                     "frame_index": kf.frame_index,
+                    "timestamp_origin": "scenario start",  # the files hold no absolute nuScenes timestamps
                 },
             )
         )
