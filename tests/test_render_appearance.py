@@ -16,7 +16,7 @@ from vad.synth.render_preview import (
     preview_rig,
     render_preview,
 )
-from vad.synth.render_styles import STYLE_NAMES, style_for
+from vad.synth.render_styles import CATEGORY_TO_DETECTION, STYLE_NAMES, style_for
 
 W, H = 320, 180
 K = np.array([[253.0, 0.0, 160.0], [0.0, 253.0, 90.0], [0.0, 0.0, 1.0]])
@@ -95,6 +95,24 @@ def test_style_for_nuscenes_categories():
         style_for("spaceship")
 
 
+def test_category_mapping_agrees_with_the_devkit():
+    from nuscenes.eval.detection.utils import category_to_detection_name
+
+    nuscenes_categories = list(CATEGORY_TO_DETECTION) + [
+        "animal",
+        "human.pedestrian.personal_mobility",
+        "human.pedestrian.stroller",
+        "human.pedestrian.wheelchair",
+        "movable_object.debris",
+        "movable_object.pushable_pullable",
+        "static_object.bicycle_rack",
+        "vehicle.emergency.ambulance",
+        "vehicle.emergency.police",
+    ]
+    for cat in nuscenes_categories:
+        assert style_for(cat) == (category_to_detection_name(cat) or "other"), cat
+
+
 def test_deterministic_and_instance_tints_stable():
     boxes, classes = demo_agents()
     cam = preview_rig(W, H)[1]
@@ -166,14 +184,15 @@ def test_benchmark_render_speed():
     ego = pose_matrix(0.0, -1.8, 0.0)
     for cam in rig:  # warm the per-camera caches
         render_camera(GROUND, boxes, classes, cam.K, ego @ cam.cam_to_ego, W, H)
-    n, t0 = 0, time.perf_counter()
+    n, t0, c0 = 0, time.perf_counter(), time.process_time()
     for step in range(5):
         ego = pose_matrix(2.0 * step, -1.8, 0.0)
         for cam in rig:
             img = render_camera(GROUND, boxes, classes, cam.K, ego @ cam.cam_to_ego, W, H)
             n += 1
-    dt = time.perf_counter() - t0
+    dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     assert img.shape == (H, W, 3)
     print(
-        f"\nrender_camera {W}x{H}, {len(boxes)} agents: {n / dt:.0f} images/s ({1e3 * dt / n:.1f} ms/image, one core)"
+        f"\nrender_camera {W}x{H}, {len(boxes)} agents: {n / cpu:.0f} images/s per core of CPU time "
+        f"({1e3 * cpu / n:.1f} ms/image; wall clock {n / dt:.0f} images/s)"
     )

@@ -115,6 +115,26 @@ class GroundRaster:
             levels.append((s // 4).astype(np.uint8))
         return tuple(levels)
 
+    @cached_property
+    def packed(self) -> tuple[tuple[np.ndarray, int, int], ...]:
+        """The pyramid as flat packed texels for fast lookups (see `_packed_levels`)."""
+        return _packed_levels(self)
+
+
+def _packed_levels(raster: GroundRaster) -> tuple[tuple[np.ndarray, int, int], ...]:
+    """Per mip level: (flat (H_k * W_k + 1,) uint32 RGBA-packed texels with the outside colour last, H_k, W_k).
+
+    One 4-byte gather per pixel is faster than gathering three bytes per pixel from an (H, W, 3) image.
+    """
+    out = []
+    for img in raster.pyramid:
+        h, w = img.shape[:2]
+        rgba = np.zeros((h * w + 1, 4), dtype=np.uint8)
+        rgba[:-1, :3] = img.reshape(-1, 3)
+        rgba[-1, :3] = raster.outside_colour
+        out.append((rgba.view(np.uint32).reshape(-1), h, w))
+    return tuple(out)
+
 
 def _check_polyline(arr: np.ndarray, what: str, index: int, min_points: int) -> np.ndarray:
     a = np.asarray(arr, dtype=np.float64)

@@ -104,7 +104,7 @@ def _validate(boxes, classes, K, cam_to_world, width, height, instance_ids):
     if T.shape != (4, 4) or not np.all(np.isfinite(T)):
         raise ValueError(f"cam_to_world must be a finite (4, 4) matrix, got shape {T.shape}")
     R = T[:3, :3]
-    if not np.allclose(R @ R.T, np.eye(3), atol=1e-4) or np.linalg.det(R) < 0:
+    if np.abs(R @ R.T - np.eye(3)).max() > 1e-4 or np.linalg.det(R) < 0:
         raise ValueError("cam_to_world[:3, :3] must be a rotation matrix (orthonormal, det +1)")
     if int(width) != width or int(height) != height or width < 1 or height < 1:
         raise ValueError(f"width and height must be positive integers, got {width} x {height}")
@@ -182,22 +182,18 @@ def _ground(ground: GroundRaster, geo: _ViewGeometry, R: np.ndarray, o: np.ndarr
         return
     x = o[0] + geo.t * (geo.rays @ R[0])  # (n,) [m] world x of the ground hit
     y = o[1] + geo.t * (geo.rays @ R[1])
-    pyr = ground.pyramid
-    out = np.empty((geo.t.shape[0], 3), dtype=np.float32)
+    levels = ground.packed
+    texels = np.empty(geo.t.shape[0], dtype=np.uint32)  # (n,) packed RGBA
     x0, y0 = ground.origin
     for k, sel in geo.levels:
-        img = pyr[min(k, len(pyr) - 1)]
-        rk = ground.resolution * (2 ** min(k, len(pyr) - 1))
+        k = min(k, len(levels) - 1)
+        flat, h, w = levels[k]
+        rk = ground.resolution * (2**k)
         c = np.floor((x[sel] - x0) / rk).astype(np.int64)
         r = np.floor((y0 - y[sel]) / rk).astype(np.int64)
-        inside = (c >= 0) & (c < img.shape[1]) & (r >= 0) & (r < img.shape[0])
-        if inside.all():
-            out[sel] = img[r, c]
-        else:
-            vals = np.empty((sel.size, 3), dtype=np.float32)
-            vals[:] = ground.outside_colour
-            vals[inside] = img[r[inside], c[inside]]
-            out[sel] = vals
+        inside = (c >= 0) & (c < w) & (r >= 0) & (r < h)
+        texels[sel] = flat.take(np.where(inside, r * w + c, h * w))  # the last texel: outside colour
+    out = texels.view(np.uint8).reshape(-1, 4)[:, :3].astype(np.float32)  # (n, 3)
     colour[geo.rows, geo.cols] = out + (np.asarray(light.haze, np.float32) - out) * geo.fog
 
 

@@ -58,6 +58,25 @@ HAIR = (52, 36, 26)
 
 _NUSCENES_PREFIXES = ("vehicle.", "human.", "movable_object.", "static_object.", "animal")
 
+# nuScenes category -> detection class, as the devkit's `category_to_detection_name` maps them (a test checks
+# the two agree; the devkit module itself is not imported here because it pulls in matplotlib, ~2 s)
+CATEGORY_TO_DETECTION = {
+    "movable_object.barrier": "barrier",
+    "vehicle.bicycle": "bicycle",
+    "vehicle.bus.bendy": "bus",
+    "vehicle.bus.rigid": "bus",
+    "vehicle.car": "car",
+    "vehicle.construction": "construction_vehicle",
+    "vehicle.motorcycle": "motorcycle",
+    "human.pedestrian.adult": "pedestrian",
+    "human.pedestrian.child": "pedestrian",
+    "human.pedestrian.construction_worker": "pedestrian",
+    "human.pedestrian.police_officer": "pedestrian",
+    "movable_object.trafficcone": "traffic_cone",
+    "vehicle.trailer": "trailer",
+    "vehicle.truck": "truck",
+}
+
 
 @lru_cache(maxsize=256)
 def style_for(category: str) -> str:
@@ -67,12 +86,8 @@ def style_for(category: str) -> str:
     """
     if category in STYLE_NAMES:
         return category
-    # the devkit's own category -> detection-class mapping (imported here: it pulls in matplotlib)
-    from nuscenes.eval.detection.utils import category_to_detection_name
-
-    det = category_to_detection_name(category)
-    if det is not None:
-        return det
+    if category in CATEGORY_TO_DETECTION:
+        return CATEGORY_TO_DETECTION[category]
     if category.startswith(_NUSCENES_PREFIXES):
         return "other"
     raise ValueError(
