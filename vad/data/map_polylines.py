@@ -24,6 +24,7 @@ from shapely.ops import linemerge, unary_union
 from vad.conventions import MAP_POINTS, X_RANGE, Y_RANGE, MapClass
 
 MIN_PIECE_LENGTH = 0.1  # [m] clipped fragments shorter than this are dropped
+SEAM_TOLERANCE = 1e-3  # [m] seams and zero-area slits between adjacent road polygons narrower than 2x this close
 
 
 @dataclass
@@ -67,7 +68,7 @@ class MapIndex:
         crossings = unary_union(to_ego(self.crossings.query(area))).intersection(patch)
         for poly in _polygons(crossings):
             out += [(p, MapClass.PED_CROSSING) for p in _pieces(poly.exterior)]
-        road = unary_union(to_ego(self.road.query(area)))
+        road = _close_seams(unary_union(to_ego(self.road.query(area))))
         inner = box(X_RANGE[0] + 1e-6, Y_RANGE[0] + 1e-6, X_RANGE[1] - 1e-6, Y_RANGE[1] - 1e-6)
         for poly in _polygons(road):
             for ring in [poly.exterior, *poly.interiors]:
@@ -114,6 +115,15 @@ def _polygons(g) -> list[Polygon]:
     if hasattr(g, "geoms"):
         return [p for part in g.geoms for p in _polygons(part)]
     return []
+
+
+def _close_seams(g):
+    """Morphological closing by SEAM_TOLERANCE: the union of polygons that share edges can keep zero-area
+    holes and slits along the shared edges (floating-point seams); they are not road boundaries."""
+    if g.is_empty:
+        return g
+    grown = g.buffer(SEAM_TOLERANCE, join_style="mitre")
+    return grown.buffer(-SEAM_TOLERANCE, join_style="mitre")
 
 
 def _valid(poly):
