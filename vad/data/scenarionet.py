@@ -49,6 +49,7 @@ from vad.conventions import (
     MapClass,
     command_from_future,
 )
+from vad.data.map_polylines import MIN_PIECE_LENGTH, resample
 from vad.data.record import SceneRecord
 
 KEYFRAME_STRIDE = 5  # 10 Hz frames per 2 Hz keyframe
@@ -377,12 +378,6 @@ def _ego_status(ego: Track, f: int, half_window: int = KEYFRAME_STRIDE) -> np.nd
     return status
 
 
-def _resample(line: Any, n: int) -> np.ndarray:
-    """n points evenly spaced along a shapely LineString. (n, 2)"""
-    dist = np.linspace(0.0, line.length, n)
-    return np.array([line.interpolate(d).coords[0][:2] for d in dist], dtype=np.float64)
-
-
 def _clip_polylines(local: np.ndarray, box: Any, closed: bool) -> list[Any]:
     """Pieces (shapely LineStrings) of one t0-frame polyline (N, 2) inside the range box."""
     from shapely.geometry import LineString, MultiLineString
@@ -394,11 +389,11 @@ def _clip_polylines(local: np.ndarray, box: Any, closed: bool) -> list[Any]:
     if clipped.is_empty:
         return []
     parts = list(getattr(clipped, "geoms", [clipped]))
-    lines = [g for g in parts if g.geom_type == "LineString" and g.length > 1e-3]
+    lines = [g for g in parts if g.geom_type == "LineString" and g.length > 0]
     if closed and len(lines) > 1:  # a ring cut at its start point comes back as two touching pieces
         merged = linemerge(MultiLineString(lines))
         lines = list(getattr(merged, "geoms", [merged]))
-    return lines
+    return [g for g in lines if g.length >= MIN_PIECE_LENGTH]
 
 
 def _map_layer(scenario: Scenario) -> list[tuple[MapFeature, int, np.ndarray]]:
@@ -430,7 +425,7 @@ def _map_in_frame(
         local = _to_local(feat.polyline, origin, yaw)
         closed = label == MapClass.BOUNDARY and np.allclose(local[0], local[-1])
         for line in _clip_polylines(local, region, closed):
-            points.append(_resample(line, MAP_POINTS))
+            points.append(resample(line, MAP_POINTS))
             labels.append(label)
     if not points:
         return np.zeros((0, MAP_POINTS, 2)), np.zeros((0,), dtype=np.int64)
