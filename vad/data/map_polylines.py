@@ -22,6 +22,7 @@ from shapely.geometry import LineString, MultiLineString, Polygon, box
 from shapely.ops import linemerge, unary_union
 
 from vad.conventions import MAP_POINTS, X_RANGE, Y_RANGE, MapClass
+from vad.data.transforms import invert
 
 MIN_PIECE_LENGTH = 0.1  # [m] clipped fragments shorter than this are dropped
 SEAM_TOLERANCE = 1e-3  # [m] seams and zero-area slits between adjacent road polygons narrower than 2x this close
@@ -57,7 +58,7 @@ class MapIndex:
 
     def polylines(self, ego_to_global: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(M, MAP_POINTS, 2) [m] polylines in the ego frame of `ego_to_global` (4, 4) and (M,) labels."""
-        global_to_ego = np.linalg.inv(ego_to_global)
+        global_to_ego = invert(ego_to_global)
         patch = box(X_RANGE[0], Y_RANGE[0], X_RANGE[1], Y_RANGE[1])
         area = _transform(patch, ego_to_global)  # the patch in the global frame
         to_ego = lambda geoms: [_transform(g, global_to_ego) for g in geoms]  # noqa: E731
