@@ -36,7 +36,7 @@ def scene():
     road = np.array([[-60.0, -8.0], [60.0, -8.0], [60.0, 8.0], [-60.0, 8.0]])
     ground = rasterize_ground([road], [], [], (-70.0, -70.0, 70.0, 70.0), 0.2)
     views = []
-    for name, K, T in zip(kf.camera_names, kf.intrinsics, kf.cam_to_ego):
+    for name, K, T in zip(kf.camera_names, kf.intrinsics, kf.cam_to_ego, strict=True):
         Ks = np.diag([SCALE, SCALE, 1.0]) @ K
         views.append((name, Ks, T, render_layers(ground, boxes, classes, Ks, T, 400, 225, shadows=False)))
     return kf, boxes, views
@@ -76,7 +76,7 @@ def test_write_side_by_side_png_when_asked(scene, tmp_path):
 
     kf, _, views = scene
     tiles_real, tiles_render = [], []
-    for (name, _, _, layers), path in zip(views, kf.image_paths):
+    for (_, _, _, layers), path in zip(views, kf.image_paths, strict=True):
         tiles_real.append(np.asarray(Image.open(path).convert("RGB").resize((400, 225))))
         tiles_render.append(layers.image)
     grid = np.concatenate([np.concatenate(tiles_real, 1), np.concatenate(tiles_render, 1)], 0)
