@@ -176,3 +176,17 @@ def test_hazard_tags_from_the_scene_description(store):
     assert hazard_tags("hazards: none; route: follow a curvy road") == []
     assert hazard_tags("Parking lot, night") == []
     assert store.load("s00").extra["hazards"] == []
+
+
+def test_record_overlay_draws_the_car_on_the_front_image(store, tmp_path):
+    from PIL import Image
+
+    from vad.data.overlay import draw_record_overlay
+
+    out = draw_record_overlay(store, store.load("s00"), tmp_path / "o.png", tile_width=tiny.IMG_W)
+    sheet = np.asarray(Image.open(out).convert("RGB")).astype(int)
+    assert sheet.shape == (2 * tiny.IMG_H, 3 * tiny.IMG_W, 3)
+    front = sheet[: tiny.IMG_H, tiny.IMG_W : 2 * tiny.IMG_W]  # CAM_FRONT is the top-middle tile
+    back = sheet[tiny.IMG_H :, tiny.IMG_W : 2 * tiny.IMG_W]
+    changed = lambda tile: (np.abs(tile - 120).sum(-1) > 60)[20:, :].sum()  # noqa: E731 (below the label text)
+    assert changed(front) > 50 and changed(back) == 0  # the car and cone are ahead, nothing behind

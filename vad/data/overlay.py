@@ -62,3 +62,14 @@ def draw_boxes_overlay(
     sheet.save(tmp, format="PNG")
     os.replace(tmp, out_path)
     return out_path
+
+
+def draw_record_overlay(store, record, out_path: str | os.PathLike, tile_width: int = 800) -> Path:
+    """The overlay of one `SceneRecord` of a `RecordStore`: its GT boxes through its own calibration."""
+    from vad.data.projection import ego_to_image
+
+    if not record.camera_names:
+        raise ValueError(f"record {record.sample_token} has no cameras to draw on")
+    paths = [store.image_path(record, c) for c in range(len(record.camera_names))]
+    e2i = ego_to_image(record.intrinsics, record.cam_to_ego)
+    return draw_boxes_overlay(paths, record.camera_names, e2i, record.boxes, record.labels, out_path, tile_width)
