@@ -6,6 +6,7 @@ Built from the `Curve`s of consecutive lanes (a vehicle's route) or from a walki
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -69,21 +70,36 @@ class Path:
         h = np.interp(s, self.s, self.heading)
         return np.stack([x - d * np.sin(h), y + d * np.cos(h), h], axis=-1)
 
-    def project(self, pts: np.ndarray, s_from: float, s_to: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def pose1(self, s: float, d: float = 0.0) -> tuple[float, float, float]:
+        """`pose` for one scalar s (the simulator's hot path)."""
+        s = min(max(float(s), 0.0), float(self.s[-1]))
+        i = min(int(np.searchsorted(self.s, s, side="right")) - 1, len(self.s) - 2)
+        i = max(i, 0)
+        s0, s1 = float(self.s[i]), float(self.s[i + 1])
+        f = (s - s0) / (s1 - s0) if s1 > s0 else 0.0
+        x = float(self.xy[i, 0]) + f * float(self.xy[i + 1, 0] - self.xy[i, 0])
+        y = float(self.xy[i, 1]) + f * float(self.xy[i + 1, 1] - self.xy[i, 1])
+        h = float(self.heading[i]) + f * float(self.heading[i + 1] - self.heading[i])
+        return (x - d * math.sin(h), y + d * math.cos(h), h)
+
+    def project(
+        self, pts: np.ndarray, s_from: float, s_to: float, stride: int = 1
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Arc length, signed lateral offset [m] and path heading of points (M, 2) on the stretch [s_from, s_to].
 
         Points whose nearest stretch sample is an end sample are reported with s = nan (not beside it).
+        `stride` > 1 searches every stride-th sample only (the along-path correction keeps s accurate).
         """
         i0, i1 = np.searchsorted(self.s, [max(s_from, 0.0), min(s_to, self.length)])
         i1 = max(i1, i0 + 2)
-        win = self.xy[i0:i1]
+        win = self.xy[i0:i1:stride]
         diff = pts[:, None, :] - win[None, :, :]  # (M, K, 2)
         j = np.argmin((diff**2).sum(-1), axis=1)
-        h = self.heading[i0:i1][j]
+        h = self.heading[i0:i1:stride][j]
         dv = diff[np.arange(len(pts)), j]
         along = dv[:, 0] * np.cos(h) + dv[:, 1] * np.sin(h)
         lat = -dv[:, 0] * np.sin(h) + dv[:, 1] * np.cos(h)
-        s = self.s[i0:i1][j] + along
+        s = self.s[i0:i1:stride][j] + along
         s = np.where((j == 0) | (j == len(win) - 1), np.nan, s)
         return s, lat, h
 

@@ -84,11 +84,11 @@ class Simulator:
                 out[i] = a.pose
             elif a.kind == "vehicle":
                 d, rate = self._d(i, t + dt_ahead)
-                x, y, h = a.path.pose(s[i], d)
+                x, y, h = a.path.pose1(s[i], d)
                 out[i] = (x, y, h + math.atan2(rate, max(self.v[i], 2.0)))
             else:
-                out[i] = a.path.pose(min(s[i], a.path.length - 0.3))
-                out[i, :2] = a.path.pose(s[i])[:2]
+                out[i] = a.path.pose1(min(s[i], a.path.length - 0.3))
+                out[i, :2] = a.path.pose1(s[i])[:2]
         return out
 
     def centres(self, poses: np.ndarray) -> np.ndarray:
@@ -102,8 +102,15 @@ class Simulator:
     def _scan(self, i, cen, yaw, speed, s_from, s_to, d_lo, d_hi):
         """Gaps [m] (front bumper to obstacle) and along-path speeds of agents overlapping the corridor."""
         a = self.agents[i]
-        others = np.array([j for j in range(len(self.agents)) if j != i])
-        s_o, lat, hp = a.path.project(cen[others], s_from, s_to)
+        me = cen[i]
+        reach = (s_to - s_from) + 15.0
+        near = np.abs(cen - me).max(axis=1) < reach
+        near[i] = False
+        others = np.flatnonzero(near)
+        if len(others) == 0:
+            empty = np.zeros(0)
+            return others, empty, empty, empty
+        s_o, lat, hp = a.path.project(cen[others], s_from, s_to, stride=2)
         dyaw = yaw[others] - hp
         lo, wo = self.half_l[others], self.half_w[others]
         lat_ext = np.abs(np.sin(dyaw)) * lo + np.abs(np.cos(dyaw)) * wo
