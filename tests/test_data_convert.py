@@ -190,3 +190,22 @@ def test_record_overlay_draws_the_car_on_the_front_image(store, tmp_path):
     back = sheet[tiny.IMG_H :, tiny.IMG_W : 2 * tiny.IMG_W]
     changed = lambda tile: (np.abs(tile - 120).sum(-1) > 60)[20:, :].sum()  # noqa: E731 (below the label text)
     assert changed(front) > 50 and changed(back) == 0  # the car and cone are ahead, nothing behind
+
+
+def test_ego_status_from_the_can_bus_where_present(dataset, tmp_path):
+    from vad.data.keyframe import ConvertOptions
+
+    root = tmp_path / "ds"
+    shutil.copytree(dataset, root)
+    (root / "can_bus").mkdir()
+    start = 1_000_000 - 200_000
+    msgs = [{"utime": start + 20_000 * i, "vel": [7.0, 0.5, 0.0], "accel": [1.0, 0.2, 9.8],
+             "rotation_rate": [0.0, 0.0, 0.3], "pos": [0, 0, 0], "orientation": [1, 0, 0, 0]}
+            for i in range(250)]  # fmt: skip  (50 Hz from 0.8 s to 5.78 s: keyframes s00..s09)
+    (root / "can_bus" / f"{tiny.SCENE}_pose.json").write_text(json.dumps(msgs))
+    convert_dataset(root, tiny.VERSION, tmp_path / "r", progress=False)
+    store = RecordStore(tmp_path / "r")
+    np.testing.assert_allclose(store.load("s02").ego_status, [7.0, 0.5, 1.0, 0.2, 0.3])
+    assert abs(store.load("s11").ego_status[0] - tiny.SPEED) < 0.1  # no CAN message near 6.5 s: from the poses
+    convert_dataset(root, tiny.VERSION, tmp_path / "p", options=ConvertOptions(use_can_bus=False), progress=False)
+    np.testing.assert_allclose(RecordStore(tmp_path / "p").load("s02").ego_status[0], tiny.SPEED, atol=1e-6)
