@@ -121,6 +121,16 @@ def _along(axis, ce, ye, hle, hwe, co, yo, hlo, hwo) -> np.ndarray:
     return (axis * (ce - co)).sum(-1) - half_extent(axis, ye, hle, hwe) - half_extent(axis, yo, hlo, hwo)
 
 
+def _segment_argmin(d: np.ndarray, element: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per polyline (points are stored contiguously per element), the min of d (..., N) and its index."""
+    starts = np.flatnonzero(np.r_[True, element[1:] != element[:-1]])
+    mins = np.minimum.reduceat(d, starts, axis=-1)  # (..., E)
+    counts = np.diff(np.r_[starts, len(element)])
+    hit = d <= np.repeat(mins, counts, axis=-1)
+    idx = np.where(hit, np.arange(d.shape[-1]), d.shape[-1])
+    return mins, np.minimum.reduceat(idx, starts, axis=-1)
+
+
 def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
     inp = prep.inp
     ego = inp.ego
@@ -202,14 +212,7 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
     mp = prep.boundaries
     if cfg.boundary and mp.count:
         d, _ = point_separation(ctr[:, :, None], yaw[:, :, None], hl, hw, mp.points[None, None])  # (T, S, N)
-        per = np.full((T, S, mp.count), np.inf)
-        best = np.zeros((T, S, mp.count), int)
-        for e in range(mp.count):  # nearest point of each polyline
-            m = mp.element == e
-            idx = np.flatnonzero(m)
-            j = np.argmin(d[..., idx], axis=-1)
-            best[..., e] = idx[j]
-            per[..., e] = np.take_along_axis(d[..., idx], j[..., None], -1)[..., 0]
+        per, best = _segment_argmin(d, mp.element, mp.count)  # nearest point of each polyline (T, S, E)
         bound = barrier_bound(mp.h0[None, None, :], times[..., None], cfg)  # (T, S, E)
         rank = np.argsort(per - bound, axis=-1)[..., :Cb]  # (T, S, k)
         k = rank.shape[-1]
@@ -235,13 +238,9 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
         bound = barrier_bound(prep.h0_direction if np.isfinite(prep.h0_direction) else 0.0,
                               np.arange(1, T + 1), cfg)
         allowed = cfg.max_heading_error - np.broadcast_to(bound, (T,)) - buf
+        per_all, arg_all = _segment_argmin(dmin, dv.element, dv.count)  # (T, E)
         for t in range(T):
-            per = np.full(dv.count, np.inf)
-            arg = np.zeros(dv.count, int)
-            for e in range(dv.count):
-                idx = np.flatnonzero(dv.element == e)
-                j = int(np.argmin(dmin[t, idx]))
-                per[e], arg[e] = dmin[t, idx[j]], idx[j]
+            per, arg = per_all[t], arg_all[t]
             cand = np.argsort(per)[:Cd]
             for s_, e in enumerate(cand):
                 if per[e] > cfg.divider_radius + 0.5 or allowed[t] >= np.pi / 2 - 1e-3:

@@ -1,7 +1,8 @@
 """The QP backend: sequential QP with OSQP, one problem structure per (horizon, capacity), then updates.
 
-Variables x = [z (2T positions), s (m slacks)]; every constraint row reads A_z z + s >= l with s >= 0 and
-the slack priced linearly at `slack_weight` (minimum-violation when nothing is feasible). A_z is kept dense
+Variables x = [z (2T positions)] in the hard problem; every constraint row reads A_z z >= l. Where a round
+has no feasible point, the soft problem adds a slack s >= 0 to every safety row (A_z z + s >= l), priced
+linearly at `slack_weight` (minimum violation); the kinematic rows stay hard, so the plan stays drivable. A_z is kept dense
 over the 2T position columns so its sparsity pattern never changes: each round only `update(q, l, Ax)`
 and a warm start from the previous round. Rounds: linearise at the raw plan, then at each solution, until
 the plan moves less than 1 mm or `sqp_iterations` are spent.
@@ -84,15 +85,18 @@ class _Problem:
         self.soft = soft
         m, nz = self.m, self.nz
         self.H = cost_matrix(T, cfg)
-        ns = m if soft else 0
-        blocks = [sp.csc_matrix(2 * self.H)] + ([sp.identity(m) * 1e-2] if soft else [])
+        # slacks on the safety rows only: kinematics stay hard, so a minimum-violation plan is still drivable
+        self.n_safe = layout.sep_rows + 2 * layout.dir_rows
+        ns = self.n_safe if soft else 0
+        blocks = [sp.csc_matrix(2 * self.H)] + ([sp.identity(ns) * 1e-2] if soft else [])
         self.P = sp.triu(sp.block_diag(blocks, format="csc"), format="csc")
         # dense position block with an explicit full pattern (never changes), identity for the slacks
         rows_z = np.tile(np.arange(m), nz)
         cols_z = np.repeat(np.arange(nz), m)
         Az = sp.csc_matrix((np.ones(m * nz), (rows_z, cols_z)), shape=(m + ns, nz))
         if soft:
-            As = sp.vstack([sp.identity(m), sp.identity(m)], format="csc")
+            eye = sp.identity(ns, format="csc")
+            As = sp.vstack([eye, sp.csc_matrix((m - ns, ns)), eye], format="csc")
             self.A = sp.hstack([Az, As], format="csc")
         else:
             self.A = Az
@@ -100,8 +104,9 @@ class _Problem:
         self.slack_weight = cfg.slack_weight
         self.solver = osqp.OSQP()
         self.solver.setup(self.P, np.zeros(nz + ns), self.A, np.full(m + ns, -np.inf), np.full(m + ns, np.inf),
-                          eps_abs=cfg.osqp_eps, eps_rel=cfg.osqp_eps,
-                          max_iter=cfg.osqp_max_iter if not soft else max(cfg.osqp_max_iter // 4, 100),
+                          eps_abs=cfg.osqp_eps if not soft else max(cfg.osqp_eps, 1e-3),
+                          eps_rel=cfg.osqp_eps if not soft else max(cfg.osqp_eps, 1e-3),
+                          max_iter=cfg.osqp_max_iter if not soft else int(2.5 * cfg.osqp_max_iter), eps_prim_inf=1e-4,
                           polishing=True, verbose=False, warm_starting=True, check_termination=5)
 
     def solve(self, raw: np.ndarray, A_z: np.ndarray, l_rows: np.ndarray):
@@ -110,9 +115,10 @@ class _Problem:
         l = np.maximum(l_rows, -1e20)
         Ax = A_z.T.reshape(-1)  # CSC order: column by column
         if self.soft:
-            q = np.concatenate([q, np.full(m, self.slack_weight)])
-            l = np.concatenate([l, np.zeros(m)])
-            Ax = np.concatenate([Ax, np.ones(2 * m)])
+            ns = self.n_safe
+            q = np.concatenate([q, np.full(ns, self.slack_weight)])
+            l = np.concatenate([l, np.zeros(ns)])
+            Ax = np.concatenate([Ax, np.ones(2 * ns)])
         self.solver.update(q=q, l=l, Ax=Ax)
         return self.solver.solve(raise_error=False)
 

@@ -33,8 +33,13 @@ def random_scene(rng: np.random.Generator, n_agents: int = 4, n_map: int = 6, T:
     boxes = np.zeros((n_agents, 5))
     trajs = np.zeros((n_agents, 2, T, 2))
     probs = np.zeros((n_agents, 2))
+    near = rng.random() < 0.5  # half of the scenes put the agents close to the plan
     for i in range(n_agents):
-        x, y = rng.uniform(-10.0, 45.0), rng.uniform(-8.0, 8.0)
+        for _ in range(20):  # not on top of the ego at t0 (that is its own hand-made case)
+            x = rng.uniform(-10.0, 45.0) if near else rng.uniform(-30.0, 60.0)
+            y = rng.uniform(-8.0, 8.0) if near else rng.uniform(-15.0, 15.0)
+            if abs(x - 1.3) > 6.0 or abs(y) > 3.0:
+                break
         oncoming = rng.random() < 0.2  # oncoming traffic keeps to the left lane
         y = rng.uniform(3.5, 8.0) if oncoming else y
         yaw = (np.pi if oncoming else 0.0) + rng.normal(0.0, 0.2)
