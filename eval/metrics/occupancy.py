@@ -31,27 +31,43 @@ class Grid:
         return -self.half_extent + self.resolution * (np.asarray(idx) + 0.5)
 
 
-def box_cells(box: np.ndarray, grid: Grid) -> tuple[np.ndarray, np.ndarray]:
-    """Indices (ix, iy) of the grid cells whose centres lie inside one box (5,) (x -> ix, y -> iy)."""
-    corners = box_corners(box)
-    lo = np.floor((corners.min(axis=0) + grid.half_extent) / grid.resolution).astype(int)
-    hi = np.ceil((corners.max(axis=0) + grid.half_extent) / grid.resolution).astype(int)
+def cells_in_boxes(boxes: np.ndarray, grid: Grid) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Grid cells whose centres lie inside boxes (K, 5): (box index, ix, iy), x -> ix, y -> iy.
+
+    Vectorised over the boxes: each box is tested on a common window of cells around its bounding box.
+    """
+    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 5)
+    empty = (np.zeros(0, int),) * 3
+    if len(boxes) == 0:
+        return empty
+    corners = box_corners(boxes)  # (K, 4, 2)
+    lo = np.floor((corners.min(axis=1) + grid.half_extent) / grid.resolution).astype(int)
+    hi = np.ceil((corners.max(axis=1) + grid.half_extent) / grid.resolution).astype(int)
     lo, hi = np.clip(lo, 0, grid.size), np.clip(hi, 0, grid.size)
-    if np.any(hi <= lo):
-        return np.zeros(0, int), np.zeros(0, int)
-    ix, iy = np.meshgrid(np.arange(lo[0], hi[0]), np.arange(lo[1], hi[1]), indexing="ij")
-    dx, dy = grid.centres(ix) - box[0], grid.centres(iy) - box[1]
-    c, s = np.cos(box[4]), np.sin(box[4])
-    inside = (np.abs(c * dx + s * dy) <= box[2] / 2 + 1e-9) & (np.abs(-s * dx + c * dy) <= box[3] / 2 + 1e-9)
-    return ix[inside], iy[inside]
+    span = int((hi - lo).max())
+    if span <= 0:
+        return empty
+    off = np.arange(span)
+    ix = lo[:, 0, None, None] + off[None, :, None]  # (K, S, 1)
+    iy = lo[:, 1, None, None] + off[None, None, :]  # (K, 1, S)
+    dx = grid.centres(ix) - boxes[:, 0, None, None]
+    dy = grid.centres(iy) - boxes[:, 1, None, None]
+    c, s = np.cos(boxes[:, 4])[:, None, None], np.sin(boxes[:, 4])[:, None, None]
+    inside = (
+        (ix < hi[:, 0, None, None])
+        & (iy < hi[:, 1, None, None])
+        & (np.abs(c * dx + s * dy) <= boxes[:, 2, None, None] / 2 + 1e-9)
+        & (np.abs(-s * dx + c * dy) <= boxes[:, 3, None, None] / 2 + 1e-9)
+    )
+    k, a, b = np.nonzero(inside)
+    return k, ix[k, a, 0], iy[k, 0, b]
 
 
 def rasterise(boxes: np.ndarray, grid: Grid) -> np.ndarray:
     """(size, size) bool occupancy of boxes (K, 5), indexed [ix, iy]."""
     occ = np.zeros((grid.size, grid.size), dtype=bool)
-    for b in np.asarray(boxes, dtype=np.float64).reshape(-1, 5):
-        ix, iy = box_cells(b, grid)
-        occ[ix, iy] = True
+    _, ix, iy = cells_in_boxes(boxes, grid)
+    occ[ix, iy] = True
     return occ
 
 
@@ -80,10 +96,9 @@ def agent_occupancy(
 
 def ego_hits(plan: np.ndarray, occupancy: np.ndarray, grid: Grid, rotate_ego: bool) -> np.ndarray:
     """(T,) bool: the ego footprint at waypoint t (cells inside the grid) touches an occupied cell at t."""
+    t, ix, iy = cells_in_boxes(ego_boxes(plan, rotate=rotate_ego), grid)
     hits = np.zeros(len(plan), dtype=bool)
-    for t, b in enumerate(ego_boxes(plan, rotate=rotate_ego)):
-        ix, iy = box_cells(b, grid)
-        hits[t] = bool(occupancy[t, ix, iy].any())
+    hits[t[occupancy[t, ix, iy]]] = True
     return hits
 
 
