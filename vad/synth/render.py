@@ -1,7 +1,8 @@
 """Pinhole camera renderer of the synthetic world: ground raster + agent boxes -> one RGB camera image.
 
 Per pixel, a ray through the pixel centre (u + 0.5, v + 0.5) is cast from the camera centre:
-- sky: a vertical gradient by the ray's elevation (what no other surface covers);
+- sky: a vertical gradient by the ray's elevation, with a hazy skyline of blocks and trees at infinity just
+  above the horizon (what no other surface covers);
 - ground: intersection with the plane z = 0, colour looked up in the `GroundRaster` (nearest texel of a
   mip level picked from the pixel's ground footprint, so distant paint fades instead of flickering),
   a soft contact shadow under each agent, distance haze;
@@ -51,6 +52,8 @@ class Lighting:
     haze: tuple[int, int, int] = (196, 204, 212)
     sky_horizon: tuple[int, int, int] = (206, 216, 228)
     sky_zenith: tuple[int, int, int] = (96, 140, 206)
+    skyline: bool = True  # distant buildings and trees along the horizon (at infinity: they turn, never near)
+    skyline_seed: int = 0
     shadow_darkness: float = 0.45  # fraction of light removed under an agent
     shadow_margin: float = 0.4  # [m] soft edge of the contact shadow around the footprint
 
@@ -148,9 +151,13 @@ class _ViewGeometry:
     t: np.ndarray  # (n,) [m] their depth
     fog: np.ndarray  # (n, 1) float32 haze fraction
     levels: tuple[tuple[int, np.ndarray], ...]  # (mip level, indices into the n hits) pairs
+    low_rows: np.ndarray  # (m,) int pixel rows of sky just above the horizon (where the skyline may be)
+    low_cols: np.ndarray  # (m,) int
+    low_rays: np.ndarray  # (m, 3) their camera-frame rays
+    low_elev: np.ndarray  # (m,) sine of their elevation
 
 
-@lru_cache(maxsize=64)
+@lru_cache(maxsize=24)
 def _view_geometry(k_bytes, width, height, tilt_bytes, height_m, mip_base, n_levels, light) -> _ViewGeometry:
     rays, norms = _camera_rays(k_bytes, width, height)
     K = np.frombuffer(k_bytes, dtype=np.float64).reshape(3, 3)
@@ -170,10 +177,60 @@ def _view_geometry(k_bytes, width, height, tilt_bytes, height_m, mip_base, n_lev
     level = np.clip(np.rint(np.log2(np.maximum(foot / mip_base, 1e-6))), 0, n_levels - 1).astype(np.int64)
     levels = tuple((k, np.flatnonzero(level == k)) for k in range(n_levels) if np.any(level == k))
     fog = (1.0 - np.exp(-t * norms[rows, cols] / light.fog_distance)).astype(np.float32)[:, None]
-    out = _ViewGeometry(sky, depth, t_map, rows, cols, rays[rows, cols], t, fog, levels)
-    for a in (out.sky, out.depth, out.t_map, out.rows, out.cols, out.rays, out.t, out.fog):
+    elev = dz / norms
+    low_rows, low_cols = np.nonzero((elev >= 0) & (elev < np.sin(_SKYLINE_MAX)))
+    low = (low_rows, low_cols, rays[low_rows, low_cols], elev[low_rows, low_cols])
+    out = _ViewGeometry(sky, depth, t_map, rows, cols, rays[rows, cols], t, fog, levels, *low)
+    for a in (out.sky, out.depth, out.t_map, out.rows, out.cols, out.rays, out.t, out.fog, *low):
         a.setflags(write=False)
     return out
+
+
+_SKYLINE_MAX = np.deg2rad(4.0)  # [rad] highest elevation the skyline reaches
+_SKYLINE_BINS = 3600  # azimuth resolution of the skyline profile (0.1 deg)
+
+
+@lru_cache(maxsize=8)
+def _skyline_profile(seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """-> (sine of the skyline height per azimuth bin (B,), RGB per bin (B, 3) float32): blocks and trees."""
+    rng = np.random.default_rng(seed)
+    height = np.zeros(_SKYLINE_BINS)
+    colour = np.zeros((_SKYLINE_BINS, 3), dtype=np.float32)
+    # a band of tree tops: smooth noise between 0.4 and 1.4 deg
+    knots = rng.uniform(0.4, 1.4, size=73)
+    trees = np.deg2rad(np.interp(np.arange(_SKYLINE_BINS), np.linspace(0, _SKYLINE_BINS, 73), knots))
+    trees += np.deg2rad(0.08) * rng.standard_normal(_SKYLINE_BINS)
+    height[:] = trees
+    colour[:] = (84, 104, 80)
+    # buildings: blocks of random width and height, with gaps
+    b = 0
+    while b < _SKYLINE_BINS:
+        width = int(rng.integers(8, 40))
+        if rng.random() < 0.55:
+            top = np.deg2rad(rng.uniform(0.8, 3.8))
+            sl = slice(b, min(b + width, _SKYLINE_BINS))
+            higher = top > height[sl]
+            height[sl] = np.maximum(height[sl], top)
+            shade = rng.uniform(0.75, 1.1)
+            grey = np.asarray((150, 154, 164), np.float32) * shade
+            colour[sl][higher] = grey
+        b += width + int(rng.integers(0, 25))
+    return np.sin(height), colour
+
+
+def _skyline(colour: np.ndarray, geo: _ViewGeometry, R: np.ndarray, light: Lighting) -> None:
+    """Paint the distant skyline over the sky just above the horizon, hazy by distance."""
+    if geo.low_rows.size == 0:
+        return
+    top, rgb = _skyline_profile(light.skyline_seed)
+    az = np.arctan2(geo.low_rays @ R[1], geo.low_rays @ R[0])  # (m,) [rad] world azimuth of the rays
+    b = ((az + np.pi) / (2 * np.pi) * _SKYLINE_BINS).astype(np.int64) % _SKYLINE_BINS
+    under = geo.low_elev < top[b]
+    if not under.any():
+        return
+    haze = np.asarray(light.haze, np.float32)
+    col = rgb[b[under]] * 0.55 + haze * 0.45  # far away: half haze
+    colour[geo.low_rows[under], geo.low_cols[under]] = col
 
 
 def _ground(ground: GroundRaster, geo: _ViewGeometry, R: np.ndarray, o: np.ndarray, light: Lighting, colour):
@@ -283,6 +340,8 @@ def render_layers(
     )
 
     colour = geo.sky.copy()  # (H, W, 3) float32
+    if lighting.skyline:
+        _skyline(colour, geo, R, lighting)
     depth = geo.depth.copy()  # (H, W) float32 [m]
     agent = np.full((height, width), -1, dtype=np.int32)
     _ground(ground, geo, R, o, lighting, colour)
