@@ -34,3 +34,11 @@ def test_hue_shift_keeps_luma_of_unclipped_colours():
     luma = lambda im: torch.einsum("j,jhw->hw", _RGB_TO_YIQ[0], im)  # noqa: E731
     torch.testing.assert_close(luma(y), luma(x), atol=1e-5, rtol=0)
     assert not torch.allclose(x, y)
+
+
+def test_data_config_rejects_bad_values():
+    import pytest
+
+    for bad in ({"queue_length": -1}, {"image_size": (8, 8)}, {"max_map": 0}, {"hue": 0.7}, {"image_std": (1.0, 0.0, 1.0)}):
+        with pytest.raises(ValueError, match="data."):
+            dataclasses.replace(DataConfig(), **bad)
