@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 # the classes the ST-P3 / VAD occupancy holds: nuScenes `vehicle.*` and `human.pedestrian.*` (no barriers, cones)
 REFERENCE_COLLISION_CLASSES = (
@@ -34,6 +35,9 @@ class EvalConfig:
     grid_resolution: float = 0.5  # [m] occupancy cell size
     grid_half_extent: float = 50.0  # [m] the grid covers [-50, 50]^2 around the t0 ego
     rotate_ego: bool = False  # False: the reference's quirk, ego box axis-aligned with the t0 frame
+    # where the GT ego trajectory collides on the grid: "step" = that step counts as no collision (the
+    # reference), "sample" = the whole sample leaves the occupancy collision means (NaN)
+    gt_collision_exclusion: Literal["step", "sample"] = "step"
     agent_static_motion: float = 0.2  # [m] per step: slower agents keep their t0 yaw (else yaw of motion)
     box_substeps: int = 1  # exact box check: poses per interval (1 = waypoints only; the verifier uses 4)
 
@@ -64,6 +68,10 @@ class EvalConfig:
         if unknown:
             raise ValueError(
                 f"eval.collision_classes has unknown {unknown}; valid: {list(DETECTION_CLASSES)}"
+            )
+        if self.gt_collision_exclusion not in ("step", "sample"):
+            raise ValueError(
+                f"eval.gt_collision_exclusion = {self.gt_collision_exclusion!r}; valid choices: 'step', 'sample'"
             )
         for name in (
             "grid_resolution",

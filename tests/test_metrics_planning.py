@@ -93,6 +93,10 @@ def test_gt_plan_never_collides_by_construction():
     rows = score_plans({"gt": STRAIGHT, "stop": np.zeros((6, 2))}, gt)
     assert rows["gt"]["col_occ_stp3_3s"] == 0.0 and rows["gt"]["gt_col_occ"] == 1.0
     assert rows["gt"]["col_box_stp3_3s"] > 0  # the exact metric has no exclusion
+    per_sample = score_plans({"gt": STRAIGHT}, gt, EvalConfig(gt_collision_exclusion="sample"))["gt"]
+    assert math.isnan(per_sample["col_occ_stp3_1s"]) and per_sample["gt_col_occ"] == 1.0
+    with pytest.raises(ValueError, match="valid choices"):
+        EvalConfig(gt_collision_exclusion="none")
 
 
 def test_unrotated_ego_box_quirk():

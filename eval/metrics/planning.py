@@ -2,7 +2,8 @@
 
 Keys of a row (docs/metrics.md defines each):
     l2_{stp3,uniad}_{1,2,3}s         [m]   L2 to the GT ego trajectory
-    col_occ_{stp3,uniad}_{1,2,3}s    [0-1] ST-P3 / VAD occupancy collision (GT-colliding steps excluded)
+    col_occ_{stp3,uniad}_{1,2,3}s    [0-1] ST-P3 / VAD occupancy collision (GT-colliding steps, or samples,
+                                           excluded: eval.gt_collision_exclusion)
     col_box_{stp3,uniad}_{1,2,3}s    [0-1] exact heading-aware box overlap
     bnd_{stp3,uniad}_{1,2,3}s        [0-1] ego footprint crosses a GT road boundary
     dir_{stp3,uniad}_{1,2,3}s        [0-1] heading against the nearest GT divider
@@ -92,6 +93,8 @@ def score_plans(
         col_occ, gt_col = stp3_collisions(plan, gt.ego_future, occ, grid, cfg.rotate_ego)
         row: dict[str, float] = {}
         row.update(at_horizons(per_step(l2_per_step(plan, gt.ego_future)), "l2", dt=dt))
+        if cfg.gt_collision_exclusion == "sample" and gt_col[mask].any():
+            col_occ = np.full(len(mask), np.nan)  # the whole sample leaves the occupancy collision means
         row.update(at_horizons(per_step(col_occ), "col_occ", dt=dt))
         col_box = box_collisions(
             plan,
