@@ -3,6 +3,8 @@ and a closed crossing, the ego driving straight at 8 m/s (all in the t0 ego fram
 
 from __future__ import annotations
 
+import contextlib
+
 import torch
 
 from vad.conventions import BOX_DIM, MAP_POINTS, T_FUTURE, Box, MapClass
@@ -64,3 +66,14 @@ def toy_targets(batch: int = 1, agents: int = 4, seed: int = 0) -> Targets:
         ego_future=ego_future,
         ego_future_mask=torch.ones(batch, t, dtype=torch.bool),
     )
+
+
+@contextlib.contextmanager
+def one_thread():
+    """Run torch on one thread inside (the CPU is shared; oversubscribed threads slow everything down)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)

@@ -9,6 +9,7 @@ from torch import Tensor
 from vad.losses.config import LossConfig
 from vad.losses.focal import focal_cost, focal_loss_sum, one_hot_targets
 from vad.losses.hungarian import hungarian
+from vad.losses.normalizer import global_count
 from vad.model.box_code import encode_boxes
 
 _MATCH_DIMS = 8  # the code base matches on centre, size and yaw; velocity only enters the loss
@@ -42,7 +43,7 @@ def agent_losses(
     logits: Tensor, codes: Tensor, gt_boxes: Tensor, gt_labels: Tensor, matches: list[tuple[Tensor, Tensor]], cfg: LossConfig
 ) -> dict[str, Tensor]:
     """-> {"cls": focal / N_gt, "box": weighted L1 / N_gt} (unweighted by the term weights)."""
-    num_gt = max(sum(int(q.numel()) for q, _ in matches), 1)
+    num_gt = global_count(sum(int(q.numel()) for q, _ in matches))
     b_idx = torch.cat([torch.full_like(q, b) for b, (q, _) in enumerate(matches)])
     q_idx = torch.cat([q for q, _ in matches])
     g_idx = torch.cat([g for _, g in matches])

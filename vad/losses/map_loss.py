@@ -12,6 +12,7 @@ from torch import Tensor
 from vad.losses.config import LossConfig
 from vad.losses.focal import focal_cost, focal_loss_sum, one_hot_targets
 from vad.losses.hungarian import hungarian
+from vad.losses.normalizer import global_count
 from vad.losses.polyline_orderings import equivalent_orderings
 from vad.model.bev_grid import denormalize_xy, normalize_xy
 
@@ -54,7 +55,7 @@ def map_losses(
     logits: Tensor, points: Tensor, gt_labels: Tensor, matches: list[tuple[Tensor, Tensor, Tensor]], cfg: LossConfig
 ) -> dict[str, Tensor]:
     """-> {"cls", "pts", "dir"}, each per ground-truth instance (unweighted by the term weights)."""
-    num_gt = max(sum(int(q.numel()) for q, _, _ in matches), 1)
+    num_gt = global_count(sum(int(q.numel()) for q, _, _ in matches))
     b_idx = torch.cat([torch.full_like(q, b) for b, (q, _, _) in enumerate(matches)])
     q_idx = torch.cat([q for q, _, _ in matches])
     g_idx = torch.cat([g for _, g, _ in matches])

@@ -11,6 +11,7 @@ from torch import Tensor
 from vad.conventions import Box
 from vad.losses.config import LossConfig
 from vad.losses.focal import focal_loss_sum
+from vad.losses.normalizer import global_count
 
 
 def motion_losses(
@@ -28,6 +29,7 @@ def motion_losses(
     mask = gt_future_mask[b_idx, g_idx]  # (n, T)
     keep = mask.any(-1)
     if not bool(keep.any()):
+        global_count(0)  # every process joins the same all-reduces, whatever its share holds
         zero = offsets.sum() * 0.0 + mode_logits.sum() * 0.0
         return {"reg": zero, "cls": zero}
     b_idx, q_idx, g_idx, mask = b_idx[keep], q_idx[keep], g_idx[keep], mask[keep]
@@ -40,6 +42,7 @@ def motion_losses(
     final_err = (pred[rows, :, last] - target[rows, last][:, None]).norm(dim=-1)  # (n, K)
     best = final_err.argmin(-1).detach()
     err = (pred[rows, best] - target).abs().sum(-1) * mask  # (n, T)
+    n = global_count(n)  # matched agents, over all processes
     reg = err.sum() / n
     cls = focal_loss_sum(mode_logits[b_idx, q_idx].float(), F.one_hot(best, mode_logits.shape[-1]), cfg.focal_alpha, cfg.focal_gamma) / n
     return {"reg": reg, "cls": cls}

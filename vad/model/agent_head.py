@@ -48,7 +48,7 @@ class AgentHead(nn.Module):
         pos, tgt = pos[None].expand(b, -1, -1), tgt[None].expand(b, -1, -1)
         ref = self.reference(pos).sigmoid()  # (B, Q, 2) normalised (x, y)
         logits, codes = [], []
-        for layer, cls_branch, reg_branch in zip(self.layers, self.cls_branches, self.reg_branches):
+        for layer, cls_branch, reg_branch in zip(self.layers, self.cls_branches, self.reg_branches, strict=True):
             tgt = layer(tgt, pos, to_grid(ref), bev, self.bev_shape)
             delta = reg_branch(tgt)  # (B, Q, 10)
             new_ref = (inverse_sigmoid(ref) + delta[..., : Code.Y + 1]).sigmoid()

@@ -45,8 +45,8 @@ def example_inputs(
     intr, c2e, e2i = camera_rig(w, h, cameras)
     rep = lambda x: x.expand(batch, frames, *x.shape).clone()  # noqa: E731
     frame_to_t0 = torch.eye(4).repeat(batch, frames, 1, 1)
-    for l in range(frames):
-        frame_to_t0[:, l, 0, 3] = -(frames - 1 - l) * step_m
+    for i in range(frames):
+        frame_to_t0[:, i, 0, 3] = -(frames - 1 - i) * step_m
     status = torch.zeros(batch, EGO_STATUS_DIM)
     status[:, 0] = step_m / 0.5
     return Inputs(

@@ -49,7 +49,7 @@ class MapHead(nn.Module):
         pos, tgt = pos[None].expand(b, -1, -1), tgt[None].expand(b, -1, -1)
         ref = self.reference(pos).sigmoid()  # (B, Qm*P, 2) normalised (x, y)
         logits, points = [], []
-        for layer, cls_branch, reg_branch in zip(self.layers, self.cls_branches, self.reg_branches):
+        for layer, cls_branch, reg_branch in zip(self.layers, self.cls_branches, self.reg_branches, strict=True):
             tgt = layer(tgt, pos, to_grid(ref), bev, self.bev_shape)
             new_ref = (inverse_sigmoid(ref) + reg_branch(tgt)).sigmoid()
             points.append(denormalize_xy(new_ref).view(b, qm, p, 2))

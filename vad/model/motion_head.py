@@ -55,7 +55,7 @@ class MotionHead(nn.Module):
         query = (agent_feats[:, :, None] + self.mode_embed.weight[None, None].to(agent_feats.dtype)).reshape(b, qa * self.k, d)
         q_pos = a_pos[:, :, None].expand(b, qa, self.k, d).reshape(b, qa * self.k, d)
         m_pos = self.map_pos(map_xy)
-        for aa, am in zip(self.agent_agent, self.agent_map):
+        for aa, am in zip(self.agent_agent, self.agent_map, strict=True):
             query = aa(query, q_pos, agent_feats, a_pos)
             query = am(query, q_pos, map_feats, m_pos)
         query = query.view(b, qa, self.k, d)
