@@ -157,6 +157,7 @@ def _gt_as_line(kf) -> dict:
     return {"token": kf.sample_token, "agents": agents, "map": maps}
 
 
+@pytest.mark.real_data
 @pytest.mark.skipif(not SCENE.is_file(), reason=f"real nuScenes data not found at {SCENE}")
 def test_perception_metrics_of_the_gt_as_prediction_on_a_real_scene(tmp_path):
     from eval.metrics.perception import PerceptionMetrics

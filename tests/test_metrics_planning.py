@@ -186,6 +186,7 @@ def test_aggregate_skips_nan():
 SCENES = Path(__file__).resolve().parents[2] / "shared" / "data" / "nuscenes-mini-scenarionet"
 
 
+@pytest.mark.real_data
 @pytest.mark.skipif(not SCENES.is_dir(), reason=f"real nuScenes data not found at {SCENES}")
 def test_gt_trajectory_scores_zero_on_real_scenes():
     from vad.data.scenarionet import keyframes, load_scenario

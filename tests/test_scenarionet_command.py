@@ -15,6 +15,7 @@ DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 SCENE = DATA / "nuscenes-mini-scenarionet" / "sd_nuscenes_v1.0-mini_scene-0757.pkl"
 
 
+@pytest.mark.real_data
 @pytest.mark.skipif(not SCENE.is_file(), reason=f"real nuScenes data not found at {SCENE}")
 def test_converts_one_scene_into_readable_records(tmp_path):
     from vad.data.scenarionet import keyframes, load_scenario

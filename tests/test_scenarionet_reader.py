@@ -32,6 +32,7 @@ def scene0061():
     return load_scenario(SCENE_0061)
 
 
+@pytest.mark.real_data
 @needs_data
 def test_keyframe_counts_match_the_files():
     total = 0
@@ -46,6 +47,7 @@ def test_keyframe_counts_match_the_files():
     assert total == 404  # nuScenes v1.0-mini has 404 samples in its 10 scenes
 
 
+@pytest.mark.real_data
 @needs_data
 def test_agent_counts_match_the_files(scene0061):
     raw = safe_load_pickle(SCENE_0061)
@@ -66,6 +68,7 @@ def test_agent_counts_match_the_files(scene0061):
         assert kf.boxes.shape == (len(expected), 9) and kf.agent_future.shape == (len(expected), T_FUTURE, 2)
 
 
+@pytest.mark.real_data
 @needs_data
 @pytest.mark.skipif(not FRAME.is_file(), reason=f"the scene-0061 keyframe info not found at {FRAME}")
 def test_first_keyframe_matches_the_official_annotation(scene0061):
@@ -96,6 +99,7 @@ def test_first_keyframe_matches_the_official_annotation(scene0061):
     assert abs(offset[1]) < 0.05 and abs(offset[0]) < 0.3
 
 
+@pytest.mark.real_data
 @needs_data
 def test_keyframe_geometry_is_in_the_t0_ego_frame(scene0061):
     kfs = list(keyframes(scene0061))
