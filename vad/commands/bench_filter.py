@@ -1,0 +1,290 @@
+"""`vad bench filter`: latency, feasibility and iterations of the safety filter, per backend.
+
+    vad bench filter [--backends qp,nlp] [--plans 30] [--agents 0,8,32,64] [--map 20,100] [--real] [--out DIR]
+
+For every (agents, map elements) case: random scenes (safety.random_scene), the wall time of the whole
+filter call per plan (median / p99, all plans and the plans that needed the filter), status counts, the
+feasibility rate (unchanged or solved), the solver iterations, and the ratio to a bare OSQP solve of the
+same size (the solver's own floor). The first call per case, which builds the problem structures, is
+reported apart (build_ms). A threshold sweep (agent and boundary margins scaled) shows the
+safety-vs-deviation trade-off as a curve (printed, and a PNG). With `--real`, the ten real nuScenes scenes
+of ../shared/data/nuscenes-mini-scenarionet (GT agents with their real futures, the real drivable-area
+outlines, the expert's own future as the raw plan) give per-backend status counts and the L2 of the
+filtered plans to the expert, and the sweep runs on them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+REAL_DIR = Path(__file__).resolve().parents[3] / "shared" / "data" / "nuscenes-mini-scenarionet"
+SWEEP = (0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--backends", default="qp,nlp", help="comma-separated: qp, nlp")
+    p.add_argument("--plans", type=int, default=30, help="random plans per case (default 30)")
+    p.add_argument("--agents", default="0,8,32,64", help="agent counts")
+    p.add_argument("--map", default="20,100", help="map element counts")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--no-sweep", action="store_true", help="skip the threshold sweep")
+    p.add_argument("--real", action="store_true", help="also the real nuScenes keyframes (../shared/data)")
+    p.add_argument("--real-dir", default=str(REAL_DIR), help="ScenarioNet files of the real scenes")
+    p.add_argument("--out", default="runs/bench_filter", help="folder for bench.json and the sweep PNG")
+
+
+def _percentile(values, q):
+    import numpy as np
+
+    return float(np.percentile(values, q)) if len(values) else float("nan")
+
+
+def _bare_osqp_ms(inp, cfg, repeats: int = 20) -> float:
+    """Median wall time of one cold OSQP solve of this scene's first-round QP (same size and numbers)."""
+    import numpy as np
+    import osqp
+
+    from safety.linearize import linearize
+    from safety.prepare import prepare
+    from safety.qp_backend import _Problem, constraint_rows, layout_for
+
+    prep = prepare(inp, cfg)
+    layout = layout_for(inp.horizon, prep, cfg)
+    prob = _Problem(layout, cfg, soft=False)
+    rows = linearize(prep, inp.plan, cfg, layout)
+    A_z, l_rows = constraint_rows(prep, inp.plan, rows, layout, cfg)
+    prob.solve(inp.plan, A_z, l_rows)  # numbers in place
+    times = []
+    for _ in range(repeats):
+        s = osqp.OSQP()
+        s.setup(prob.P, -2.0 * prob.H @ inp.plan.reshape(-1), prob.A.copy(), np.maximum(l_rows, -1e20),
+                np.full(prob.m, np.inf), eps_abs=cfg.osqp_eps, eps_rel=cfg.osqp_eps,
+                max_iter=cfg.osqp_max_iter, polishing=False, verbose=False)
+        s.update(Ax=A_z.T.reshape(-1))
+        t = time.perf_counter()
+        s.solve(raise_error=False)
+        times.append(1e3 * (time.perf_counter() - t))
+    return float(np.median(times))
+
+
+def _summary(results, l2=None) -> dict:
+    import numpy as np
+    from collections import Counter
+
+    ms = [r.solve_ms for r in results]
+    inter = [r.solve_ms for r in results if r.status.value not in ("unchanged", "invalid_input")]
+    status = Counter(r.status.value for r in results)
+    out = {"plans": len(results), "median_ms": _percentile(ms, 50), "p99_ms": _percentile(ms, 99),
+           "median_ms_intervened": _percentile(inter, 50), "p99_ms_intervened": _percentile(inter, 99),
+           "status": dict(status),
+           "feasible_rate": (status["unchanged"] + status["solved"]) / max(len(results), 1),
+           "solved_rate_intervened": status["solved"] / max(len(inter), 1),
+           "iterations_median": float(np.median([r.iterations for r in results if r.iterations] or [0]))}
+    if l2 is not None:
+        out["l2_to_expert_m"] = float(np.mean(l2))
+        out["l2_to_expert_intervened_m"] = float(np.mean([d for d, r in zip(l2, results) if r.intervened] or [0]))
+    return out
+
+
+def _real_inputs(path: Path):
+    """FilterInputs from the real keyframes with a complete 3 s expert future (the raw plan)."""
+    import numpy as np
+
+    from safety import EgoState, FilterInput
+    from vad.conventions import DETECTION_CLASSES, MAP_CLASS_NAMES, Box, EgoStatus
+    from vad.data.scenarionet import keyframes, load_scenario, scenario_files
+
+    out = []
+    for f in scenario_files(path):
+        for kf in keyframes(load_scenario(f)):
+            if not kf.ego_future_mask.all():
+                continue
+            A = len(kf.boxes)
+            fut = kf.agent_future.copy()
+            for a in range(A):  # hold the last valid position where a track is not annotated
+                last = kf.boxes[a, [Box.X, Box.Y]]
+                for t in range(fut.shape[1]):
+                    if kf.agent_future_mask[a, t]:
+                        last = fut[a, t]
+                    fut[a, t] = last
+            es = kf.ego_status
+            out.append(FilterInput(
+                plan=kf.ego_future.astype(np.float64),
+                ego=EgoState(speed=float(max(es[EgoStatus.VX], 0.0)), accel=float(es[EgoStatus.AX]),
+                             yaw_rate=float(es[EgoStatus.YAW_RATE])),
+                dt=0.5, token=kf.sample_token,
+                agent_boxes=kf.boxes[:, [Box.X, Box.Y, Box.L, Box.W, Box.YAW]].astype(np.float64),
+                agent_scores=np.ones(A), agent_labels=tuple(DETECTION_CLASSES[int(c)] for c in kf.labels),
+                mode_trajs=fut[:, None].astype(np.float64), mode_probs=np.ones((A, 1)),
+                mode_mask=np.ones((A, 1), bool),
+                map_points=tuple(p.astype(np.float64) for p in kf.map_points),
+                map_labels=kf.map_labels.astype(np.int64), map_scores=np.ones(len(kf.map_labels))))
+    del MAP_CLASS_NAMES
+    return out
+
+
+def _l2(results, inputs):
+    import numpy as np
+
+    return [float(np.linalg.norm(r.trajectory[:, :2] - i.plan, axis=1).mean()) for r, i in zip(results, inputs)]
+
+
+def _sweep(base, inputs, backend: str, expert: bool) -> list[dict]:
+    import dataclasses
+
+    import numpy as np
+    from tqdm import tqdm
+
+    from safety import SafetyFilter
+
+    rows = []
+    for k in tqdm(SWEEP, desc=f"sweep ({backend})", unit="setting"):
+        cfg = dataclasses.replace(base, backend=backend, agent_front_margin=3.0 * k, agent_side_margin=1.5 * k,
+                                  boundary_margin=1.0 * k)
+        f = SafetyFilter(cfg)
+        res = [f.filter(i) for i in inputs]
+        dev = _l2(res, inputs)
+        coll = [r.margins.collision < 0 for r in res]
+        rows.append({"scale": k, "front_m": 3.0 * k, "side_m": 1.5 * k, "boundary_m": 1.0 * k,
+                     "mean_deviation_m": float(np.mean(dev)), "collision_rate": float(np.mean(coll)),
+                     "raw_collision_rate": float(np.mean([r.raw_margins.collision < 0 for r in res])),
+                     "intervention_rate": float(np.mean([r.intervened for r in res])),
+                     "status": {s: sum(r.status.value == s for r in res) for s in
+                                ("unchanged", "solved", "relaxed", "fallback")},
+                     "deviation_is": "L2 to the expert" if expert else "L2 to the raw plan"})
+    return rows
+
+
+def _plot(sweeps: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for name, rows in sweeps.items():
+        x = [r["mean_deviation_m"] for r in rows]
+        y = [100 * r["collision_rate"] for r in rows]
+        ax.plot(x, y, "o-", label=name)
+        for r, xi, yi in zip(rows, x, y):
+            ax.annotate(f"x{r['scale']:g}", (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=7)
+    ax.set_xlabel("mean L2 deviation of the filtered plan [m]")
+    ax.set_ylabel("plans whose footprint overlaps an agent [%]")
+    ax.set_title("safety filter: threshold scale (x1 = the paper's 3.0 / 1.5 / 1.0 m)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    tmp = path.with_name(path.stem + ".tmp.png")
+    fig.savefig(tmp, dpi=120)
+    plt.close(fig)
+    tmp.replace(path)
+
+
+def run(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    import numpy as np
+    from tqdm import tqdm
+
+    from safety import SafetyFilter
+    from safety.check import verify
+    from safety.random_scene import random_scene
+    from vad.config import resolve_config
+
+    base = resolve_config(args.config, args.set).filter
+    backends = [b.strip() for b in args.backends.split(",") if b.strip()]
+    for b in backends:
+        if b not in ("qp", "nlp"):
+            print(f"vad bench filter: unknown backend {b!r}; valid choices: qp, nlp", file=sys.stderr)
+            return 2
+    try:
+        agent_counts = [int(x) for x in args.agents.split(",")]
+        map_counts = [int(x) for x in args.map.split(",")]
+    except ValueError:
+        print("vad bench filter: --agents and --map take comma-separated integers", file=sys.stderr)
+        return 2
+    report: dict = {"config": dataclasses.asdict(base), "cases": []}
+    print(f"{'agents':>6} {'map':>4} {'backend':>7} {'med ms':>7} {'p99 ms':>7} {'med* ms':>8} {'p99* ms':>8} "
+          f"{'feas':>5} {'solved*':>7} {'iters':>5} {'osqp ms':>7} {'ratio':>6}  status   (* = plans the filter changed)")
+    for na in agent_counts:
+        for nm in map_counts:
+            rng = np.random.default_rng(args.seed + 1000 * na + nm)
+            scenes = [random_scene(rng, na, nm, token=f"a{na}_m{nm}_{i}") for i in range(args.plans)]
+            need = next((s for s in scenes if not verify(s, s.plan, base).ok), None)
+            bare = _bare_osqp_ms(need, base) if need is not None else float("nan")
+            for b in backends:
+                f = SafetyFilter(dataclasses.replace(base, backend=b))
+                t = time.perf_counter()
+                f.filter(need if need is not None else scenes[0])  # builds the structures
+                build = 1e3 * (time.perf_counter() - t)
+                res = [f.filter(s) for s in tqdm(scenes, desc=f"{b} a{na} m{nm}", unit="plan", leave=False)]
+                s = _summary(res)
+                s.update(agents=na, map=nm, backend=b, build_ms=build, bare_osqp_ms=bare,
+                         ratio_to_bare_osqp=s["median_ms_intervened"] / bare if bare == bare else float("nan"))
+                report["cases"].append(s)
+                st = " ".join(f"{k[:3]}={v}" for k, v in sorted(s["status"].items()))
+                print(f"{na:>6} {nm:>4} {b:>7} {s['median_ms']:7.2f} {s['p99_ms']:7.2f} "
+                      f"{s['median_ms_intervened']:8.2f} {s['p99_ms_intervened']:8.2f} {s['feasible_rate']:5.2f} "
+                      f"{s['solved_rate_intervened']:7.2f} {s['iterations_median']:5.0f} {bare:7.3f} "
+                      f"{s['ratio_to_bare_osqp']:6.1f}  {st}", flush=True)
+    real_inputs = None
+    if args.real:
+        path = Path(args.real_dir)
+        if not path.is_dir():
+            print(f"vad bench filter: --real: {path} not found (the real scenes live in ../shared/data)",
+                  file=sys.stderr)
+            return 2
+        real_inputs = _real_inputs(path)
+        report["real"] = {}
+        print(f"\nreal nuScenes keyframes with a full 3 s expert future: {len(real_inputs)} "
+              "(raw plan = the expert's own future)")
+        raw_v = [verify(i, i.plan, base) for i in real_inputs]
+        t0 = {"agent_short_at_t0": float(np.mean([v.t0.agent < 0 for v in raw_v])),
+              "boundary_short_at_t0": float(np.mean([v.t0.boundary < 0 for v in raw_v])),
+              "expert_violates_thresholds": float(np.mean([
+                  v.margins.agent < 0 or v.margins.boundary < 0 or v.margins.direction < 0 for v in raw_v])),
+              "expert_fails_the_filter_rules": float(np.mean([not v.ok for v in raw_v]))}
+        report["real"]["t0"] = t0
+        print("  " + ", ".join(f"{k} {100 * v:.0f}%" for k, v in t0.items()))
+        for b in backends:
+            f = SafetyFilter(dataclasses.replace(base, backend=b))
+            res = [f.filter(i) for i in tqdm(real_inputs, desc=f"real ({b})", unit="plan", leave=False)]
+            s = _summary(res, _l2(res, real_inputs))
+            report["real"][b] = s
+            print(f"  {b}: status {s['status']}, L2 to expert {s['l2_to_expert_m']:.3f} m "
+                  f"(intervened plans {s['l2_to_expert_intervened_m']:.3f} m), median {s['median_ms']:.2f} ms, "
+                  f"p99 {s['p99_ms']:.2f} ms")
+    if not args.no_sweep:
+        expert = real_inputs is not None
+        if expert:
+            inputs = real_inputs
+        else:
+            rng = np.random.default_rng(args.seed + 7)
+            inputs = [random_scene(rng, 8, 20) for _ in range(max(args.plans, 20))]
+        sweeps = {}
+        for b in backends:
+            rows = _sweep(base, inputs, b, expert)
+            sweeps[f"{b} ({'real' if expert else 'random'} scenes)"] = rows
+            print(f"\nthreshold sweep ({b}, {'real keyframes, L2 to the expert' if expert else 'random scenes'}):")
+            print(f"  {'scale':>5} {'front/side/bnd m':>17} {'dev m':>6} {'coll %':>6} {'raw coll %':>10} "
+                  f"{'interv %':>8}  status")
+            for r in rows:
+                print(f"  {r['scale']:5.2f} {r['front_m']:5.2f}/{r['side_m']:4.2f}/{r['boundary_m']:4.2f}    "
+                      f"{r['mean_deviation_m']:6.3f} {100 * r['collision_rate']:6.1f} "
+                      f"{100 * r['raw_collision_rate']:10.1f} {100 * r['intervention_rate']:8.1f}  {r['status']}")
+        report["sweep"] = sweeps
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        _plot(sweeps, out / "threshold_sweep.png")
+        print(f"\nsweep plot: {out / 'threshold_sweep.png'}")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = out / "bench.json.tmp"
+    tmp.write_text(json.dumps(report, indent=1, default=float))
+    tmp.replace(out / "bench.json")
+    print(f"report: {out / 'bench.json'}")
+    return 0
