@@ -13,7 +13,7 @@ from torch import Tensor, nn
 
 from vad.model.deformable_attention import DeformableAttention
 
-_EPS_DEPTH = 1e-5  # [m] points behind or on the image plane are not visible
+_EPS_DEPTH = 0.1  # [m] points closer to the image plane (or behind it) are not visible (as vad.data.projection)
 
 
 def project_pillars(
