@@ -73,10 +73,12 @@ def test_box_lands_where_its_corners_project(cam):
     for p in uv:
         q = p + 2.0 * (mid - p) / np.linalg.norm(mid - p)
         assert layers.agent[int(q[1]), int(q[0])] == 0, (cam, p)
-    # the image changes exactly where the agent is drawn
+    # the image changes only where the agent is drawn, and there almost everywhere (a dark tyre pixel may
+    # happen to match the asphalt behind it)
     empty = render_camera(GROUND, np.zeros((0, 7)), [], K, T, W, H, shadows=False)
     changed = np.any(layers.image != empty, axis=-1)
-    assert np.array_equal(changed, layers.agent == 0)
+    assert not np.any(changed & (layers.agent != 0))
+    assert np.count_nonzero(changed) >= 0.98 * rows.size
 
 
 def test_depth_is_the_distance_to_the_nearest_face():

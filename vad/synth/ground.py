@@ -38,6 +38,11 @@ class Surface(IntEnum):
     YELLOW_PAINT = 4
 
 
+_BASE = np.array([GRASS, SIDEWALK, ASPHALT, PAINT_WHITE, PAINT_YELLOW], np.float32)  # (5, 3) by Surface
+_BLOTCH = np.array([10.0, 6.0, 7.0, 7.0, 7.0], np.float32)  # (5,) blotch amplitude by Surface
+_GRAIN = np.array([6.0, 4.0, 5.0, 5.0, 5.0], np.float32)  # (5,) grain amplitude by Surface
+
+
 @dataclass(frozen=True)
 class GroundRaster:
     """A top-down (H, W, 3) uint8 colour image of the ground plane z = 0 (pixel convention: module doc)."""
@@ -303,27 +308,29 @@ def rasterize_ground(
     for poly in crossings:
         _paint_zebra(white_m, poly, origin, resolution, stripe_width)
 
-    # --- colours with texture noise -------------------------------------------------------------------
-    rng = np.random.default_rng(seed)
-    patches = _value_noise(rng, h, w, max(2, round(3.0 / resolution)))  # (H, W) ~3 m blotches
-    fine = rng.normal(0.0, 1.0, size=(h, w)).astype(np.float32)  # (H, W) per-pixel grain
-    img = np.empty((h, w, 3), dtype=np.float32)
-    img[...] = GRASS
-    img[side_m] = SIDEWALK
-    img[road_m] = ASPHALT
-    amp = np.where(road_m, 7.0, np.where(side_m, 6.0, 10.0)).astype(np.float32)  # blotch amplitude
-    grain = np.where(road_m, 5.0, np.where(side_m, 4.0, 6.0)).astype(np.float32)
-    shade = amp * patches + grain * fine  # (H, W) brightness offset
-    img += shade[..., None]
-    wear = 0.85 + 0.15 * np.clip(patches, -1.0, 1.0)[..., None]  # worn paint, same blotches as the asphalt
-    img[white_m] = (np.asarray(PAINT_WHITE, np.float32) * wear[white_m]) + 0.3 * shade[white_m, None]
-    img[yellow_m] = (np.asarray(PAINT_YELLOW, np.float32) * wear[yellow_m]) + 0.3 * shade[yellow_m, None]
-    image = np.clip(img, 0, 255).astype(np.uint8)
     surface = np.full((h, w), Surface.OFF_ROAD, dtype=np.uint8)
     surface[side_m] = Surface.SIDEWALK
     surface[road_m] = Surface.ROAD
     surface[white_m] = Surface.WHITE_PAINT
     surface[yellow_m] = Surface.YELLOW_PAINT
+    del road_m, side_m, white_m, yellow_m
+
+    # --- colours with texture noise, per surface through small look-up tables (memory: a few (H, W) arrays)
+    rng = np.random.default_rng(seed)
+    patches = _value_noise(rng, h, w, max(2, round(3.0 / resolution)))  # (H, W) ~3 m blotches in [-1, 1]
+    shade = patches * _BLOTCH[surface]  # (H, W) brightness offset [RGB units]
+    fine = rng.standard_normal(size=(h, w), dtype=np.float32)  # (H, W) per-pixel grain
+    fine *= _GRAIN[surface]
+    shade += fine
+    del fine
+    paint = surface >= Surface.WHITE_PAINT
+    wear = 0.85 + 0.15 * np.clip(patches[paint], -1.0, 1.0)  # worn paint, same blotches as the asphalt
+    image = np.empty((h, w, 3), dtype=np.uint8)
+    for ch in range(3):
+        value = _BASE[surface, ch] + shade  # (H, W)
+        value[paint] = _BASE[surface[paint], ch] * wear + 0.3 * shade[paint]
+        np.clip(value, 0, 255, out=value)
+        image[..., ch] = value
     return GroundRaster(image=image, origin=origin, resolution=float(resolution), surface=surface)
 
 
