@@ -1,0 +1,53 @@
+"""Ego status by finite differences of poses, and the mmdet3d info reader's refusal of bad files."""
+
+import pickle
+
+import numpy as np
+import pytest
+from pyquaternion import Quaternion
+
+from vad.conventions import EgoStatus
+from vad.data.ego_motion import status_from_poses
+from vad.data.transforms import pose_matrix
+
+
+def _pose(x, y, yaw):
+    return pose_matrix([x, y, 0.0], Quaternion(axis=[0, 0, 1], angle=yaw).elements)
+
+
+@pytest.mark.parametrize("heading", [0.0, 1.0, -2.5])
+def test_central_differences_recover_speed_acceleration_and_yaw_rate(heading):
+    v0, acc, yaw_rate, dt = 6.0, 1.5, 0.2, 0.5
+    r = np.array([[np.cos(heading), -np.sin(heading)], [np.sin(heading), np.cos(heading)]])
+
+    def at(t):  # straight-line motion along the heading (yaw drifts independently, as a check of the frame)
+        s = v0 * t + 0.5 * acc * t * t
+        x, y = r @ [s, 0.0] + [50.0, -20.0]
+        return _pose(x, y, heading + yaw_rate * t)
+
+    st = status_from_poses(at(0.0), (at(-dt), -dt), (at(dt), dt))
+    assert st[EgoStatus.VX] == pytest.approx(v0)
+    assert st[EgoStatus.VY] == pytest.approx(0.0, abs=1e-9)
+    assert st[EgoStatus.AX] == pytest.approx(acc)
+    assert st[EgoStatus.YAW_RATE] == pytest.approx(yaw_rate)
+    one_sided = status_from_poses(at(0.0), None, (at(dt), dt))
+    assert one_sided[EgoStatus.VX] == pytest.approx(v0 + 0.5 * acc * dt) and one_sided[EgoStatus.AX] == 0.0
+    assert not status_from_poses(at(0.0), None, None).any()
+
+
+def test_yaw_rate_across_the_pi_wrap():
+    st = status_from_poses(_pose(0, 0, np.pi - 0.05), (_pose(0, 0, np.pi - 0.1), -0.5), (_pose(0, 0, -np.pi + 0.0), 0.5))
+    assert st[EgoStatus.YAW_RATE] == pytest.approx(0.1)
+
+
+def test_info_reader_refuses_missing_fields_and_foreign_globals(tmp_path):
+    from vad.data.mmdet3d_info import InfoFormatError, load_info_keyframe
+    from vad.data.scenarionet import ScenarioFormatError
+
+    path = tmp_path / "info.pkl"
+    path.write_bytes(pickle.dumps({"metainfo": {"categories": {"car": 0}}, "data_list": [{"token": "t"}]}))
+    with pytest.raises(InfoFormatError, match="info.pkl: field 'images' missing"):
+        load_info_keyframe(path)
+    path.write_bytes(pickle.dumps({"x": Quaternion()}))
+    with pytest.raises(ScenarioFormatError, match="refused to unpickle the global 'pyquaternion"):
+        load_info_keyframe(path)
