@@ -178,6 +178,14 @@ def test_comfort_hand_computed():
     assert comfort(circle)["max_abs_lat_accel"] == pytest.approx(expected)
 
 
+def test_bad_plans_are_clear_errors():
+    gt = PlanningGT.empty(STRAIGHT)
+    with pytest.raises(ValueError, match="'raw' has shape"):
+        score_plans({"raw": STRAIGHT[:4]}, gt)
+    with pytest.raises(ValueError, match="'raw' holds non-finite"):
+        score_plans({"raw": np.full((6, 2), np.nan)}, gt)
+
+
 def test_aggregate_skips_nan():
     agg = aggregate([{"a": 1.0, "b": float("nan")}, {"a": 3.0, "b": float("nan")}])
     assert agg["a"] == 2.0 and math.isnan(agg["b"]) and agg["n"] == 2.0

@@ -90,6 +90,8 @@ def score_plans(
         plan = np.asarray(plan, dtype=np.float64)
         if plan.shape != (len(mask), 2):
             raise ValueError(f"plan '{source}' has shape {plan.shape}, expected ({len(mask)}, 2)")
+        if not np.all(np.isfinite(plan)):
+            raise ValueError(f"plan '{source}' holds non-finite values")
         col_occ, gt_col = stp3_collisions(plan, gt.ego_future, occ, grid, cfg.rotate_ego)
         row: dict[str, float] = {}
         row.update(at_horizons(per_step(l2_per_step(plan, gt.ego_future)), "l2", dt=dt))
