@@ -43,5 +43,5 @@ def test_refused_file_stops_before_the_manifest(tmp_path, capsys):
     bad.write_bytes(pickle.dumps({"x": pickle.PickleError("not allowed")}))
     out = tmp_path / "records"
     assert main(["data", "scenarionet", "--input", str(bad.parent), "--out", str(out)]) == 2
-    assert "evil.pkl" in capsys.readouterr().out
+    assert "evil.pkl" in capsys.readouterr().err
     assert not (out / "manifest.json").exists()

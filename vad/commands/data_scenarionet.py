@@ -10,6 +10,7 @@ run with an error naming it, before the manifest is written, so an existing fold
 from __future__ import annotations
 
 import argparse
+import sys
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -56,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         files = scenario_files(args.input)
     except FileNotFoundError as e:
-        print(f"error: {e}")
+        print(f"error: {e}", file=sys.stderr)
         return 2
     out = Path(args.out)
     scene_tokens: dict[str, list[str]] = {}
@@ -65,10 +66,10 @@ def run(args: argparse.Namespace) -> int:
         try:
             scenario = load_scenario(path)
         except ScenarioFormatError as e:
-            print(f"error: {e}")
+            print(f"error: {e}", file=sys.stderr)
             return 2
         if scenario.scenario_id in scene_tokens:
-            print(f"error: {path}: scenario {scenario.scenario_id} appears in two files")
+            print(f"error: {path}: scenario {scenario.scenario_id} appears in two files", file=sys.stderr)
             return 2
         records = to_records(scenario)
         for rec in records:
