@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from vad.data.manifest import Manifest, save_manifest
-    from vad.data.record import record_path, save_record
+    from vad.data.record import RecordFormatError, record_path, save_record
     from vad.data.scenarionet import ScenarioFormatError, load_scenario, scenario_files, to_records
 
     try:
@@ -65,13 +65,13 @@ def run(args: argparse.Namespace) -> int:
     for path in tqdm(files, desc="scenarionet -> records", unit="scene"):
         try:
             scenario = load_scenario(path)
-        except ScenarioFormatError as e:
+            records = [r.validate(f"{path} (keyframe {r.sample_token})") for r in to_records(scenario)]
+        except (ScenarioFormatError, RecordFormatError) as e:
             print(f"error: {e}", file=sys.stderr)
             return 2
         if scenario.scenario_id in scene_tokens:
             print(f"error: {path}: scenario {scenario.scenario_id} appears in two files", file=sys.stderr)
             return 2
-        records = to_records(scenario)
         for rec in records:
             save_record(record_path(out, rec.sample_token), rec)
         scene_tokens[scenario.scenario_id] = [r.sample_token for r in records]
