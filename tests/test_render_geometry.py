@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from nuscenes.utils.geometry_utils import view_points
 
 from vad.synth.ground import ASPHALT, GRASS, SIDEWALK, rasterize_ground
@@ -222,3 +224,58 @@ def test_every_drawn_pixel_lies_inside_the_projected_gt_box(category, size):
     # and the agent covers the projection of its box centre
     c = _project(box[None, :3], K, T)[0]
     assert np.any(layers.agent[int(c[1]) - 2 : int(c[1]) + 3, int(c[0]) - 2 : int(c[0]) + 3] == 0)
+
+
+def _brute_force_hit(origin, direction, boxes):
+    """Nearest (box index, depth) along one ray by a scalar slab test per box; -1 for ground or sky."""
+    best, best_t = -1, (-origin[2] / direction[2] if direction[2] < 0 else np.inf)  # the ground hides below it
+    for i, (x, y, z, ln, w, h, yaw) in enumerate(boxes):
+        c, s = np.cos(yaw), np.sin(yaw)
+        rot = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # world -> box frame
+        o, d = rot @ (origin - [x, y, z]), rot @ direction
+        lo, hi = -np.inf, np.inf
+        for a, half in enumerate((ln / 2, w / 2, h / 2)):
+            if abs(d[a]) < 1e-12:
+                if abs(o[a]) > half:
+                    lo, hi = np.inf, -np.inf
+                continue
+            t1, t2 = sorted(((-half - o[a]) / d[a], (half - o[a]) / d[a]))
+            lo, hi = max(lo, t1), min(hi, t2)
+        if lo <= hi and lo > 0.05 and lo < best_t:
+            best, best_t = i, lo
+    return best, best_t
+
+
+@settings(max_examples=12, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_z_buffer_matches_a_per_pixel_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 7))
+    boxes = np.stack(
+        [
+            rng.uniform(-25, 25, n),
+            rng.uniform(-25, 25, n),
+            rng.uniform(0.5, 1.5, n),
+            rng.uniform(1.0, 9.0, n),
+            rng.uniform(0.5, 3.0, n),
+            rng.uniform(1.0, 3.0, n),
+            rng.uniform(-np.pi, np.pi, n),
+        ],
+        axis=1,
+    )
+    T = camera_to_ego(
+        rng.uniform(-np.pi, np.pi), (0.0, 0.0, rng.uniform(1.2, 2.0)), pitch=rng.uniform(-0.1, 0.2)
+    )
+    layers = render_layers(GROUND, boxes, ["vehicle.car"] * n, K_WIDE, T, W, H, shadows=False)
+    drawn = np.argwhere(layers.agent >= 0)
+    picks = [tuple(p) for p in rng.integers(0, [H, W], size=(30, 2))]
+    picks += (
+        [tuple(p) for p in drawn[rng.integers(0, len(drawn), size=min(30, len(drawn)))]] if len(drawn) else []
+    )
+    Kinv = np.linalg.inv(K_WIDE)
+    for v, u in picks:
+        d = T[:3, :3] @ (Kinv @ np.array([u + 0.5, v + 0.5, 1.0]))
+        i, t = _brute_force_hit(T[:3, 3], d / (Kinv @ np.array([u + 0.5, v + 0.5, 1.0]))[2], boxes)
+        assert layers.agent[v, u] == i, (seed, u, v)
+        if i >= 0:
+            assert layers.depth[v, u] == pytest.approx(t, rel=1e-4)
