@@ -196,3 +196,22 @@ def test_benchmark_render_speed():
         f"\nrender_camera {W}x{H}, {len(boxes)} agents: {n / cpu:.0f} images/s per core of CPU time "
         f"({1e3 * cpu / n:.1f} ms/image; wall clock {n / dt:.0f} images/s)"
     )
+
+
+def test_contact_shadow_darkens_only_the_ground_next_to_an_agent():
+    box = np.array([[12.0, 0.0, 0.8, 4.5, 1.9, 1.6, 0.0]])
+    T = camera_to_ego(0.0, (0.0, 0.0, 1.55), pitch=0.15)
+    lit = render_layers(GROUND, box, ["car"], K, T, W, H)
+    flat = render_layers(GROUND, box, ["car"], K, T, W, H, shadows=False)
+    world_to_cam = np.linalg.inv(T)
+
+    def pixel(x, y):
+        p = K @ (world_to_cam[:3, :3] @ np.array([x, y, 0.0]) + world_to_cam[:3, 3])
+        return int(p[1] / p[2]), int(p[0] / p[2])
+
+    beside = pixel(12.0 - 2.25 - 0.15, 0.0)  # 0.15 m behind the footprint, on the camera's side
+    far = pixel(12.0 - 2.25 - 1.5, 0.0)
+    assert lit.agent[beside] == -1 and lit.agent[far] == -1
+    assert lit.image[beside].astype(int).sum() < 0.9 * flat.image[beside].astype(int).sum()
+    assert np.array_equal(lit.image[far], flat.image[far])
+    assert np.array_equal(lit.image[lit.agent == 0], flat.image[flat.agent == 0])  # agents are not shadowed
