@@ -171,10 +171,10 @@ def _digest(root: Path) -> str:
 
 
 def test_deterministic_for_a_seed(tmp_path):
-    cfg = replace(CFG, scenes=1, scene_seconds=2.0, image_size=(32, 18))
+    cfg = replace(CFG, scenes=2, scene_seconds=1.0, image_size=(32, 18))
     a, b, c = tmp_path / "a", tmp_path / "b", tmp_path / "c"
     generate_dataset(a, cfg)
-    generate_dataset(b, cfg)
+    generate_dataset(b, replace(cfg, workers=2))  # parallel scenes write the same bytes
     generate_dataset(c, replace(cfg, seed=1))
     assert _digest(a) == _digest(b)
     assert _digest(a) != _digest(c)

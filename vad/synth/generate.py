@@ -185,7 +185,9 @@ def generate_dataset(out_dir: str | os.PathLike, cfg: SynthConfig, progress: boo
             import multiprocessing as mp
             from concurrent.futures import ProcessPoolExecutor
 
-            pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"))
+            # fork (where there is one): workers start at once and need no importable __main__
+            method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+            pool = ProcessPoolExecutor(workers, mp_context=mp.get_context(method))
             parts = pool.map(_scene_job, jobs, chunksize=1)
         try:
             for part, n_key, attempts in parts:  # in scene order, whatever the number of workers
