@@ -42,3 +42,14 @@ def test_data_config_rejects_bad_values():
     for bad in ({"queue_length": -1}, {"image_size": (8, 8)}, {"max_map": 0}, {"hue": 0.7}, {"image_std": (1.0, 0.0, 1.0)}):
         with pytest.raises(ValueError, match="data."):
             dataclasses.replace(DataConfig(), **bad)
+
+
+def test_matches_torchvision_colour_ops_where_nothing_clips():
+    import torchvision.transforms.functional as F
+
+    from vad.data.augment import adjust
+
+    x = 0.35 + 0.3 * torch.rand(3, 10, 14, generator=torch.Generator().manual_seed(2))
+    ours = adjust(x, brightness=1.1, contrast=0.8, saturation=1.2, hue_rad=0.0)
+    ref = F.adjust_saturation(F.adjust_contrast(F.adjust_brightness(x, 1.1), 0.8), 1.2)
+    torch.testing.assert_close(ours, ref, atol=1e-5, rtol=0)
