@@ -72,3 +72,32 @@ def test_turns_give_their_command(tmp_path, kind, command):
     y3 = first["ego_future"][-1][1]
     assert first["command"] == command
     assert (y3 > 2.0) if kind == "L" else (y3 < -2.0) if kind == "R" else abs(y3) < 1e-9
+
+
+def test_agent_ahead_is_drawn_where_its_box_projects():
+    """Camera poses composed as the writer does (ego pose x calibrated sensor) put the agent where it projects."""
+    from vad.synth.camera_images import render_views, renderer_available, scene_ground
+    from vad.synth.nuscenes_writer import pose_matrix
+
+    if not renderer_available():
+        pytest.skip("vad.synth.render is not in this checkout")
+    tile = build_tile("narrow", (150.0, 150.0), 280.0, np.random.default_rng(0))
+    lane = next(iter(tile.lanes.values()))
+    path = Path.from_curves([lane.curve], [lane.id])
+    ex, ey, eyaw = path.pose(60.0)
+    bx, by, byaw = path.pose(60.0 + 1.3 + 12.0)
+    ground = scene_ground(tile, (ex - 60, ey - 60, ex + 60, ey + 60), 0, 0.2)
+    sensors = rig((160, 90))
+    box = np.array([[bx, by, 1.6, 11.0, 2.9, 3.2, byaw]])
+    ego_to_world = pose_matrix((ex, ey, 0.0), eyaw)
+    with_bus = render_views(ground, box, ["vehicle.bus.rigid"], sensors, ego_to_world, (160, 90))[0]
+    without = render_views(ground, np.zeros((0, 7)), [], sensors, ego_to_world, (160, 90))[0]
+    changed = np.abs(with_bus.astype(int) - without.astype(int)).sum(-1) > 30
+    cam = sensors[0]
+    assert cam.channel == "CAM_FRONT"
+    world_to_cam = np.linalg.inv(ego_to_world @ cam.to_ego())
+    uvw = np.asarray(cam.intrinsic) @ (world_to_cam @ np.array([bx, by, 1.6, 1.0]))[:3]
+    u, v = int(uvw[0] / uvw[2]), int(uvw[1] / uvw[2])
+    assert 0 <= u < 160 and 0 <= v < 90 and changed[v, u]
+    rows, cols = np.nonzero(changed)
+    assert abs(cols.mean() - u) < 12 and abs(rows.mean() - v) < 12
