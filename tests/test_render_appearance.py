@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from vad.synth.render import render_camera, render_layers
+from vad.synth.render import Lighting, random_lighting, render_camera, render_layers
 from vad.synth.render_preview import (
     camera_to_ego,
     demo_agents,
@@ -215,3 +215,13 @@ def test_contact_shadow_darkens_only_the_ground_next_to_an_agent():
     assert lit.image[beside].astype(int).sum() < 0.9 * flat.image[beside].astype(int).sum()
     assert np.array_equal(lit.image[far], flat.image[far])
     assert np.array_equal(lit.image[lit.agent == 0], flat.image[flat.agent == 0])  # agents are not shadowed
+
+
+def test_random_lighting_varies_the_picture_but_not_the_geometry():
+    a, b = random_lighting(1), random_lighting(2)
+    assert isinstance(a, Lighting) and a == random_lighting(1) and a != b
+    box = np.array([[12.0, 0.0, 0.8, 4.5, 1.9, 1.6, 0.3]])
+    la = render_layers(GROUND, box, ["car"], K, CAM, W, H, lighting=a)
+    lb = render_layers(GROUND, box, ["car"], K, CAM, W, H, lighting=b)
+    assert np.array_equal(la.agent, lb.agent) and np.array_equal(la.depth, lb.depth)
+    assert not np.array_equal(la.image, lb.image)

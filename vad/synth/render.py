@@ -52,6 +52,7 @@ class Lighting:
     haze: tuple[int, int, int] = (196, 204, 212)
     sky_horizon: tuple[int, int, int] = (206, 216, 228)
     sky_zenith: tuple[int, int, int] = (96, 140, 206)
+    ground_brightness: float = 1.0  # factor on the ground raster's colours
     skyline: bool = True  # distant buildings and trees along the horizon (at infinity: they turn, never near)
     skyline_seed: int = 0
     shadow_darkness: float = 0.45  # fraction of light removed under an agent
@@ -59,6 +60,32 @@ class Lighting:
 
 
 DEFAULT_LIGHTING = Lighting()
+
+
+def random_lighting(seed: int) -> Lighting:
+    """A plausible daytime variation of `DEFAULT_LIGHTING` (sun direction, strengths, haze, skyline), by seed.
+
+    Meant per scene, so that one scene keeps one light while a dataset sees many.
+    """
+    rng = np.random.default_rng(seed)
+    az, el = rng.uniform(-np.pi, np.pi), rng.uniform(np.deg2rad(25.0), np.deg2rad(70.0))
+    sun = (float(np.cos(az) * np.cos(el)), float(np.sin(az) * np.cos(el)), float(np.sin(el)))
+    haze = tuple(int(c) for c in np.clip(np.array(DEFAULT_LIGHTING.haze) + rng.uniform(-14, 10), 0, 255))
+    return Lighting(
+        sun=sun,
+        ambient=float(rng.uniform(0.34, 0.48)),
+        sun_strength=float(rng.uniform(0.35, 0.6)),
+        fog_distance=float(rng.uniform(180.0, 400.0)),
+        ground_brightness=float(rng.uniform(0.85, 1.12)),
+        haze=haze,
+        sky_horizon=tuple(
+            int(c) for c in np.clip(np.array(DEFAULT_LIGHTING.sky_horizon) + rng.uniform(-12, 8), 0, 255)
+        ),
+        sky_zenith=tuple(
+            int(c) for c in np.clip(np.array(DEFAULT_LIGHTING.sky_zenith) + rng.uniform(-20, 20, 3), 0, 255)
+        ),
+        skyline_seed=int(rng.integers(0, 2**31 - 1)),
+    )
 
 
 @dataclass(frozen=True)
@@ -251,6 +278,8 @@ def _ground(ground: GroundRaster, geo: _ViewGeometry, R: np.ndarray, o: np.ndarr
         inside = (c >= 0) & (c < w) & (r >= 0) & (r < h)
         texels[sel] = flat.take(np.where(inside, r * w + c, h * w))  # the last texel: outside colour
     out = texels.view(np.uint8).reshape(-1, 4)[:, :3].astype(np.float32)  # (n, 3)
+    if light.ground_brightness != 1.0:
+        out *= light.ground_brightness
     colour[geo.rows, geo.cols] = out + (np.asarray(light.haze, np.float32) - out) * geo.fog
 
 

@@ -110,14 +110,16 @@ def demo_agents() -> tuple[np.ndarray, list[str]]:
     return np.array([r[0] for r in rows], dtype=np.float64), [r[1] for r in rows]
 
 
-def render_preview(path: str | os.PathLike, width: int = 320, height: int = 180, seed: int = 0) -> np.ndarray:
+def render_preview(
+    path: str | os.PathLike, width: int = 320, height: int = 180, seed: int = 0, lighting=None
+) -> np.ndarray:
     """Render the demo street from an ego at the origin; write the 3 x 2 camera grid to `path` (PNG).
 
-    Returns the grid image (2 * height, 3 * width, 3) uint8.
+    lighting: a `vad.synth.render.Lighting` (default: the renderer's). Returns the grid (2H, 3W, 3) uint8.
     """
     from PIL import Image
 
-    from vad.synth.render import render_camera
+    from vad.synth.render import DEFAULT_LIGHTING, render_camera
 
     ground = demo_ground(seed)
     boxes, classes = demo_agents()
@@ -134,6 +136,7 @@ def render_preview(path: str | os.PathLike, width: int = 320, height: int = 180,
                 width,
                 height,
                 instance_ids=list(range(len(classes))),
+                lighting=DEFAULT_LIGHTING if lighting is None else lighting,
             )
         )
     grid = np.concatenate([np.concatenate(tiles[:3], axis=1), np.concatenate(tiles[3:], axis=1)], axis=0)
