@@ -151,10 +151,7 @@ class KeyframeConverter:
 
     def _agents(self, sample: dict, future: list[dict | None], g2e: np.ndarray):
         nusc = self.nusc
-        fut_by_inst = [
-            {} if s is None else {a["instance_token"]: a for a in map(lambda t: nusc.get("sample_annotation", t), s["anns"])}
-            for s in future
-        ]
+        fut_by_inst = [self._annotations_by_instance(s) for s in future]  # (T_f,) instance -> annotation
         boxes, labels, inst, fut, fut_mask = [], [], [], [], []
         for tok in sample["anns"]:
             ann = nusc.get("sample_annotation", tok)
@@ -191,6 +188,12 @@ class KeyframeConverter:
             np.array(fut).reshape(-1, T_FUTURE, 2),
             np.array(fut_mask, dtype=bool).reshape(-1, T_FUTURE),
         )
+
+    def _annotations_by_instance(self, sample: dict | None) -> dict[str, dict]:
+        if sample is None:
+            return {}
+        anns = (self.nusc.get("sample_annotation", t) for t in sample["anns"])
+        return {a["instance_token"]: a for a in anns}
 
     def _cameras(self, sample: dict, g2e: np.ndarray):
         names, paths, sizes, ks, c2e = [], [], [], [], []
