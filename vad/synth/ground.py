@@ -43,7 +43,7 @@ _BLOTCH = np.array([10.0, 6.0, 7.0, 7.0, 7.0], np.float32)  # (5,) blotch amplit
 _GRAIN = np.array([6.0, 4.0, 5.0, 5.0, 5.0], np.float32)  # (5,) grain amplitude by Surface
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: identity equality and hashing
 class GroundRaster:
     """A top-down (H, W, 3) uint8 colour image of the ground plane z = 0 (pixel convention: module doc)."""
 

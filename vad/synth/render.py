@@ -88,7 +88,7 @@ def random_lighting(seed: int) -> Lighting:
     )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CameraRender:
     """What one camera sees, with the z-buffer kept for checks (which agent is where, visibility)."""
 
@@ -162,7 +162,7 @@ def _fog(col: np.ndarray, dist: np.ndarray, light: Lighting) -> np.ndarray:
     return col * (1.0 - f) + np.asarray(light.haze, np.float32) * f
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class _ViewGeometry:
     """What depends only on the intrinsics, the image size, the camera's tilt and height over the ground.
 

@@ -17,7 +17,7 @@ import numpy as np
 from vad.synth.ground import GroundRaster, rasterize_ground
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PreviewCamera:
     name: str
     K: np.ndarray  # (3, 3) intrinsics at the preview image size
