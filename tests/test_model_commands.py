@@ -4,9 +4,9 @@ import json
 from pathlib import Path
 
 import pytest
+from vad_model_cases import one_thread
 
 from vad.cli import main
-from vad_model_cases import one_thread
 
 NANO = str(Path(__file__).resolve().parents[1] / "configs" / "nano.toml")
 SMALL = ["--set", "data.image_size=[128, 64]"]

@@ -6,13 +6,13 @@ from pathlib import Path
 import data_tiny_nuscenes as tiny
 import pytest
 import torch
+from vad_model_cases import one_thread
 
 from vad.config import resolve_config
 from vad.data.convert import convert_dataset
 from vad.data.dataset import RecordDataset, build_dataloader
 from vad.losses.criterion import build_criterion
 from vad.model import build_model
-from vad_model_cases import one_thread
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
