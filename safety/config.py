@@ -66,6 +66,8 @@ class FilterConfig:
     max_boundaries: int = 4  # capacity: boundary polylines per pose, nearest first
     max_dividers: int = 2  # capacity: dividers per step, nearest first
     prefilter_distance: float = 6.0  # [m] beyond the thresholds: farther agents / map elements are dropped
+    trust_region: float = 1.0  # [m] per coordinate and round after the first (QP)
+    trust_region_soft: float = 2.0  # [m] per coordinate in a minimum-violation round (QP)
     resample_spacing: float = 0.25  # [m] map polylines resampled to this spacing for the solver
     solver_buffer: float = 0.03  # [m] (and [rad]) added to every threshold inside the solver
     tolerance: float = 1e-3  # [m] / [rad] verifier tolerance on every limit

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from safety.kinematics import MIN_ARC
 from safety.poses import STATIONARY, segments
 
 ROWS_PER_STEP = 8
@@ -74,7 +75,7 @@ def kinematic_rows(plan: np.ndarray, u: np.ndarray, dt: float, speed0: float, ac
     vbar = 0.5 * (v[1:] + v[:-1])
     kappa = np.minimum(cfg.max_curvature, cfg.max_lat_accel / np.maximum(vbar**2, 1e-6))
     phi = np.maximum(arc * kappa - buf * 0.1, 0.0)
-    active = moving
+    active = moving & (arc >= MIN_ARC)
     C[r:r + T] = -G  # phi - dtheta >= 0
     lo[r:r + T] = np.where(active, c - phi, -np.inf)
     r += T

@@ -2,7 +2,9 @@
 
 Discretisation (see safety.poses): v_t = |p_t - p_{t-1}| / dt with v_0 the ego speed; a_t = (v_t - v_{t-1})/dt
 with a_0 the ego accel for the jerk; heading change between poses over the arc between segment midpoints
-(half the first segment from t0) gives the curvature; lateral acceleration = mean speed^2 * curvature.
+(half the first segment from t0) gives the curvature, checked where that arc is >= MIN_ARC (heading noise
+over shorter arcs is not curvature); lateral acceleration = mean speed^2 * curvature. Backward motion
+shorter than STATIONARY per step is standstill jitter (real logs), not reversing.
 """
 
 from __future__ import annotations
@@ -12,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from safety.poses import STATIONARY, headings, segments, wrap_angle
+
+MIN_ARC = 0.5  # [m] curvature is only defined (and checked) over arcs at least this long
 
 
 @dataclass(frozen=True)
@@ -35,7 +39,7 @@ def profile(plan: np.ndarray, dt: float, speed0: float, accel0: float = 0.0) -> 
     yaw_prev = np.concatenate([[0.0], yaw[:-1]])
     dyaw = np.abs(wrap_angle(yaw - yaw_prev))
     arc = 0.5 * (length + np.concatenate([[0.0], length[:-1]]))
-    curvature = np.where(length >= STATIONARY, dyaw / np.maximum(arc, 1e-9), 0.0)
+    curvature = np.where((length >= STATIONARY) & (arc >= MIN_ARC), dyaw / np.maximum(arc, 1e-9), 0.0)
     vbar = 0.5 * (v[1:] + v[:-1])
     lat = vbar**2 * curvature
     progress = seg[:, 0] * np.cos(yaw_prev) + seg[:, 1] * np.sin(yaw_prev)
@@ -58,6 +62,6 @@ def kinematic_violations(plan: np.ndarray, dt: float, speed0: float, accel0: flo
         out.append(f"curvature {p.curvature.max():.3f} > {cfg.max_curvature} 1/m")
     if (p.lat_accel > cfg.max_lat_accel + tol).any():
         out.append(f"lateral accel {p.lat_accel.max():.2f} > {cfg.max_lat_accel} m/s^2")
-    if (p.progress < -tol).any():
+    if (p.progress < -max(tol, STATIONARY)).any():  # standstill jitter below STATIONARY is not reversing
         out.append("reversing")
     return out

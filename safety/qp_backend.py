@@ -1,8 +1,9 @@
 """The QP backend: sequential QP with OSQP, one problem structure per (horizon, capacity), then updates.
 
 Variables x = [z (2T positions)] in the hard problem; every constraint row reads A_z z >= l. Where a round
-has no feasible point, the soft problem adds a slack s >= 0 to every safety row (A_z z + s >= l), priced
-linearly at `slack_weight` (minimum violation); the kinematic rows stay hard, so the plan stays drivable. A_z is kept dense
+has no feasible point, the soft problem adds a slack s >= 0 to every row (A_z z + s >= l), priced linearly
+at `slack_weight` (minimum violation), kinematic rows 100x higher so drivability goes last. After the first
+round, a trust region |z - z_k| <= radius keeps each round where its linearisation holds. A_z is kept dense
 over the 2T position columns so its sparsity pattern never changes: each round only `update(q, l, Ax)`
 and a warm start from the previous round. Rounds: linearise at the raw plan, then at each solution, until
 the plan moves less than 1 mm or `sqp_iterations` are spent.
@@ -26,6 +27,7 @@ OK_STATUS = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCU
 SOFT_OK = OK_STATUS + (osqp.SolverStatus.OSQP_MAX_ITER_REACHED,)
 
 
+KINEMATIC_PRICE = 100.0  # kinematic slack price relative to the safety rows' (minimum-violation problem)
 CAPACITY_STEPS = (2, 4, 8, 16, 32, 64)  # agent-track capacities of the cached structures
 
 
@@ -80,13 +82,19 @@ class _Problem:
 
     def __init__(self, layout: Layout, cfg, soft: bool):
         T = layout.horizon
-        self.m = layout.sep_rows + 2 * layout.dir_rows + ROWS_PER_STEP * T
+        # rows: separation, direction cones, kinematics, then 2T trust-region rows |z - z_k| <= radius
+        self.m_lin = layout.sep_rows + 2 * layout.dir_rows + ROWS_PER_STEP * T
+        self.m = self.m_lin + 2 * T
         self.nz = 2 * T
         self.soft = soft
         m, nz = self.m, self.nz
         self.H = cost_matrix(T, cfg)
-        # slacks on the safety rows only: kinematics stay hard, so a minimum-violation plan is still drivable
-        self.n_safe = layout.sep_rows + 2 * layout.dir_rows
+        # slacks on every linearised row; kinematic slacks cost KINEMATIC_PRICE times more, so a
+        # minimum-violation plan gives up clearance before drivability; the trust region stays hard
+        self.n_safe = self.m_lin
+        n_safety = layout.sep_rows + 2 * layout.dir_rows
+        self.slack_price = np.full(self.m_lin, cfg.slack_weight)
+        self.slack_price[n_safety:] *= KINEMATIC_PRICE
         ns = self.n_safe if soft else 0
         blocks = [sp.csc_matrix(2 * self.H)] + ([sp.identity(ns) * 1e-2] if soft else [])
         self.P = sp.triu(sp.block_diag(blocks, format="csc"), format="csc")
@@ -109,17 +117,23 @@ class _Problem:
                           max_iter=cfg.osqp_max_iter if not soft else int(2.5 * cfg.osqp_max_iter), eps_prim_inf=1e-4,
                           polishing=False, verbose=False, warm_starting=True, check_termination=5)
 
-    def solve(self, raw: np.ndarray, A_z: np.ndarray, l_rows: np.ndarray):
-        m = self.m
+    def solve(self, raw: np.ndarray, A_z: np.ndarray, l_rows: np.ndarray, center: np.ndarray | None = None,
+              radius: float = np.inf):
+        """One solve; the plan may move at most `radius` [m] per coordinate from `center` (T, 2)."""
         q = -2.0 * self.H @ raw.reshape(-1)
-        l = np.maximum(l_rows, -1e20)
-        Ax = A_z.T.reshape(-1)  # CSC order: column by column
+        A_all = np.vstack([A_z, np.eye(self.nz)])
+        r = min(radius, 1e19)
+        c = np.zeros(self.nz) if center is None else center.reshape(-1)
+        l = np.concatenate([np.maximum(l_rows, -1e20), c - r])
+        u = np.concatenate([np.full(self.m_lin, np.inf), c + r])
+        Ax = A_all.T.reshape(-1)  # CSC order: column by column
         if self.soft:
             ns = self.n_safe
-            q = np.concatenate([q, np.full(ns, self.slack_weight)])
+            q = np.concatenate([q, self.slack_price])
             l = np.concatenate([l, np.zeros(ns)])
+            u = np.concatenate([u, np.full(ns, np.inf)])
             Ax = np.concatenate([Ax, np.ones(2 * ns)])
-        self.solver.update(q=q, l=l, Ax=Ax)
+        self.solver.update(q=q, l=l, u=u, Ax=Ax)
         return self.solver.solve(raise_error=False)
 
 
@@ -147,11 +161,15 @@ class QPBackend:
         for it in range(1, cfg.sqp_iterations + 1):
             rows = linearize(prep, plan, cfg, layout)
             A_z, l_rows = constraint_rows(prep, plan, rows, layout, cfg)
-            res = self.problem(layout, False).solve(raw, A_z, l_rows)
+            # the first round may move anywhere (braking for a stopped car is a large correction); later
+            # rounds, and every minimum-violation round, stay within the trust region where the
+            # linearisation holds
+            radius = np.inf if it == 1 else cfg.trust_region
+            res = self.problem(layout, False).solve(raw, A_z, l_rows, plan, radius)
             status = res.info.status_val
             soft = status not in OK_STATUS
             if soft:  # this round's linearisation has no feasible point: minimum violation instead
-                res = self.problem(layout, True).solve(raw, A_z, l_rows)
+                res = self.problem(layout, True).solve(raw, A_z, l_rows, plan, min(radius, cfg.trust_region_soft))
                 status = res.info.status_val
             if status not in (SOFT_OK if soft else OK_STATUS) or res.x is None or not np.all(np.isfinite(res.x)):
                 return SolveOutput(plan, it, np.inf, False, f"osqp: {res.info.status}")
