@@ -13,10 +13,14 @@ import torch.distributed as dist
 
 
 def global_count(count: float | int | torch.Tensor) -> float:
-    """Mean over processes of `count`, at least 1 (a scalar to divide a per-process loss sum by)."""
+    """max(global sum of `count`, 1) / W: what to divide this process's loss sum by.
+
+    Clamping the *sum* (not the per-process mean) keeps the equality with one process when the whole
+    global batch holds fewer targets than there are processes.
+    """
     value = float(count.detach().sum()) if isinstance(count, torch.Tensor) else float(count)
     if dist.is_available() and dist.is_initialized() and dist.get_world_size() > 1:
         t = torch.tensor([value], dtype=torch.float64)
         dist.all_reduce(t, op=dist.ReduceOp.SUM)
-        value = float(t) / dist.get_world_size()
+        return max(float(t), 1.0) / dist.get_world_size()
     return max(value, 1.0)

@@ -86,3 +86,33 @@ def parameters_finite(state_dict: dict[str, torch.Tensor]) -> bool:
 def step_checkpoints(run_dir: str | Path) -> list[Path]:
     """`step_000123.pt` files in `run_dir`, oldest first."""
     return sorted(Path(run_dir).glob("step_*.pt"))
+
+
+def link_latest(path: Path, latest: Path) -> None:
+    """Make `latest` (e.g. last.pt) name the same file as `path`, atomically (hard link, then rename)."""
+    tmp = latest.with_name(f".{latest.name}.tmp-{os.getpid()}")
+    tmp.unlink(missing_ok=True)
+    try:
+        os.link(path, tmp)
+    except OSError:  # file systems without hard links: a full atomic copy
+        import shutil
+
+        shutil.copyfile(path, tmp)
+    os.replace(tmp, latest)
+
+
+def latest_checkpoint(run_dir: str | Path) -> Path | None:
+    """The newest complete checkpoint of a run: last.pt, else the newest step_*.pt that loads."""
+    run_dir = Path(run_dir)
+    candidates = [run_dir / "last.pt"] + step_checkpoints(run_dir)[::-1]
+    best, best_step = None, -1
+    for c in candidates:
+        if not c.is_file():
+            continue
+        try:
+            step = int(load_checkpoint(c)["step"])
+        except CheckpointError:
+            continue
+        if step > best_step:
+            best, best_step = c, step
+    return best

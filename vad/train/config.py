@@ -11,6 +11,7 @@ class TrainConfig:
     batch_size: int = 1  # per process
     lr: float = 2e-4  # AdamW, the paper's
     weight_decay: float = 0.01
+    adam_eps: float = 1e-8  # AdamW epsilon (PyTorch's default)
     backbone_lr_mult: float = 0.1  # image backbone learns 10x slower, as the paper
     grad_clip: float = 35.0  # max grad norm
     warmup_steps: int = 500  # linear warmup from lr * warmup_ratio

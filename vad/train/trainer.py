@@ -23,6 +23,8 @@ from vad.config import Config, config_to_dict
 from vad.config.loader import config_from_dict
 from vad.train.checkpoint import (
     CheckpointError,
+    latest_checkpoint,
+    link_latest,
     load_checkpoint,
     parameters_finite,
     rng_state,
@@ -78,8 +80,8 @@ class Trainer:
     def __init__(self, cfg: Config, data_dir: str | Path, run_dir: str | Path, resume: bool = False,
                  progress: bool = True, device: str = "auto") -> None:
         from vad.data.dataset import RecordDataset, build_dataloader
-        from vad.losses import build_criterion
-        from vad.model import build_model
+        from vad.losses.criterion import build_criterion
+        from vad.model.build import build_model
 
         self.info: DistInfo = init_distributed(device)
         self.cfg = cfg
@@ -96,6 +98,9 @@ class Trainer:
                                         shuffle=True, batch_size=cfg.train.batch_size)
         self.loader = build_dataloader(self.dataset, cfg.data, batch_size=cfg.train.batch_size,
                                        sampler=self.sampler)
+        # each new iterator draws a base seed; from a generator of its own it leaves the global RNG (and so
+        # dropout) untouched, or a resumed run would drift from an uninterrupted one
+        self.loader.generator = torch.Generator().manual_seed(cfg.seed + self.info.rank)
         self.model = build_model(cfg).to(self.info.device)
         self.ddp = (DistributedDataParallel(self.model, find_unused_parameters=False)
                     if self.info.enabled else self.model)
@@ -123,9 +128,9 @@ class Trainer:
 
     # --- checkpoints --------------------------------------------------------------------------------
     def _resume(self) -> None:
-        last = self.run_dir / "last.pt"
-        if not last.is_file():
-            raise TrainingError(f"{self.run_dir}: --resume given but there is no last.pt")
+        last = latest_checkpoint(self.run_dir)
+        if last is None:
+            raise TrainingError(f"{self.run_dir}: --resume given but there is no checkpoint here")
         ckpt = load_checkpoint(last)
         diff = config_mismatch(config_to_dict(self.cfg), ckpt["config"])
         if diff:
@@ -138,6 +143,10 @@ class Trainer:
         rng = ckpt.get("rng", [])
         if self.info.rank < len(rng):
             set_rng_state(rng[self.info.rank])
+        log = self.run_dir / "losses.jsonl"
+        if self.info.is_main and log.is_file():  # drop steps logged after the checkpoint (a killed run)
+            kept = [ln for ln in log.read_text().splitlines() if ln and json.loads(ln)["step"] <= self.step]
+            log.write_text("".join(ln + "\n" for ln in kept))
 
     def _gather_rng(self) -> list[dict]:
         state = rng_state()
@@ -166,7 +175,7 @@ class Trainer:
         }
         path = save_checkpoint(self.run_dir / (name or f"step_{self.step:07d}.pt"), payload)
         if name is None:
-            save_checkpoint(self.run_dir / "last.pt", payload)
+            link_latest(path, self.run_dir / "last.pt")
             for old in step_checkpoints(self.run_dir)[: -self.cfg.train.keep_checkpoints]:
                 old.unlink(missing_ok=True)
         return path
@@ -197,6 +206,12 @@ class Trainer:
         self.scheduler.step()
         self.step += 1
         return {k: float(v.detach()) for k, v in losses.items()}
+
+    def _log_losses(self, losses: dict[str, float]) -> None:
+        """One JSON line per optimizer step in RUN_DIR/losses.jsonl (rank 0; appended on resume)."""
+        if self.info.is_main:
+            with open(self.run_dir / "losses.jsonl", "a") as f:
+                f.write(json.dumps({"step": self.step, **losses}) + "\n")
 
     def _stop_on_time(self, started: float) -> bool:
         budget = self.cfg.train.time_budget_s
@@ -229,6 +244,7 @@ class Trainer:
                         ) from e
                     raise
                 bar.update(1)
+                self._log_losses(losses)
                 if self.step % self.cfg.train.log_every == 0 or self.step == self.total_steps:
                     shown = {k: f"{v:.3g}" for k, v in losses.items()
                              if k in ("total", "plan_l1", "agent_cls", "map_pts", "motion_reg")}
