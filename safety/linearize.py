@@ -95,8 +95,9 @@ def _poses(plan: np.ndarray, u: np.ndarray, S: int, r: float) -> tuple[np.ndarra
 
 
 def _consistent_axes(value: np.ndarray, axis: np.ndarray, axis0: np.ndarray) -> np.ndarray:
-    """Where a pose already overlaps (value < 0), keep the axis of the last separated pose before it, or,
-    before any, the axis that separates the ego standing at t0 from the agent at that time.
+    """Where a pose already overlaps (value < 0), or is clear but on the opposite side (it passed through),
+    keep the axis of the last separated pose before it, or, before any, the axis that separates the ego
+    standing at t0 from the agent at that time.
 
     Linearising an overlap on its own shallowest axis can ask a plan that drove through a stopped car to
     be behind it at one step and ahead of it at the next, or to dodge sideways into a kerb when braking
@@ -109,7 +110,8 @@ def _consistent_axes(value: np.ndarray, axis: np.ndarray, axis0: np.ndarray) -> 
     for a in range(A):
         last = None
         for p in range(v.shape[1]):
-            if v[a, p] >= 0.0:
+            flipped = last is not None and float(ax[a, p] @ last) < 0.0  # on the far side: passed through it
+            if v[a, p] >= 0.0 and not flipped:
                 last = ax[a, p]
             else:
                 ax[a, p] = ax0[a, p] if last is None else last

@@ -22,6 +22,7 @@ from safety.objective import cost_matrix, difference_matrix
 from safety.prepare import Prepared
 from safety.separation import half_extent
 
+INF = osqp.constant("OSQP_INFTY")  # OSQP reads bounds beyond this as infinite; finite huge ones hurt its scaling
 OK_STATUS = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
 # the soft problem always has a solution; an unfinished one is still a candidate (the verifier decides)
 SOFT_OK = OK_STATUS + (osqp.SolverStatus.OSQP_MAX_ITER_REACHED,)
@@ -122,9 +123,9 @@ class _Problem:
         """One solve; the plan may move at most `radius` [m] per coordinate from `center` (T, 2)."""
         q = -2.0 * self.H @ raw.reshape(-1)
         A_all = np.vstack([A_z, np.eye(self.nz)])
-        r = min(radius, 1e19)
+        r = min(radius, INF)
         c = np.zeros(self.nz) if center is None else center.reshape(-1)
-        l = np.concatenate([np.maximum(l_rows, -1e20), c - r])
+        l = np.concatenate([np.maximum(l_rows, -INF), c - r])
         u = np.concatenate([np.full(self.m_lin, np.inf), c + r])
         Ax = A_all.T.reshape(-1)  # CSC order: column by column
         if self.soft:

@@ -61,7 +61,7 @@ def _bare_osqp_ms(inp, cfg, repeats: int = 20) -> float:
     times = []
     for _ in range(repeats):
         s = osqp.OSQP()
-        s.setup(prob.P, -2.0 * prob.H @ inp.plan.reshape(-1), prob.A.copy(), np.maximum(l_rows, -1e20),
+        s.setup(prob.P, -2.0 * prob.H @ inp.plan.reshape(-1), prob.A.copy(), np.maximum(l_rows, -1e30),
                 np.full(prob.m, np.inf), eps_abs=cfg.osqp_eps, eps_rel=cfg.osqp_eps,
                 max_iter=cfg.osqp_max_iter, polishing=False, verbose=False)
         s.update(Ax=A_z.T.reshape(-1))
