@@ -59,7 +59,9 @@ def test_nano_forward_shapes_and_command_selection():
     check_prediction(pred, cfg, 2)
     assert torch.equal(pred.plan[0], pred.plans[0, Command.TURN_LEFT])
     assert torch.equal(pred.plan[1], pred.plans[1, Command.STRAIGHT])
-    # motion is absolute: the first step sits near the box centre plus the first offset
+    with pytest.raises(ValueError, match="valid values are 0..2"), torch.no_grad():
+        model(replace(inputs, command=torch.tensor([3, 0])))
+    # motion is absolute: box centre plus the offsets relative to it
     assert torch.allclose(pred.motion - pred.boxes[:, :, None, None, :2], pred.aux["motion_offsets"], atol=1e-5)
 
 

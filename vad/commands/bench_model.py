@@ -12,7 +12,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--warmup", type=int, default=2)
     p.add_argument("--iters", type=int, default=5)
     p.add_argument("--threads", type=int, default=0, help="CPU threads (0 = torch's default)")
-    p.add_argument("--fp32", action="store_true", help="no bf16 autocast on CUDA")
+    p.add_argument("--precision", choices=("auto", "fp32", "bf16"), default="auto",
+                   help="auto: bf16 autocast on CUDA, float32 on the CPU")
     p.add_argument("--json", action="store_true", help="machine-readable JSON")
 
 
@@ -24,7 +25,7 @@ def run(args: argparse.Namespace) -> int:
     from vad.config import resolve_config
     from vad.model.benchmark import bench_model
     from vad.model.build import build_model
-    from vad.model.summary import device_for
+    from vad.model.device import device_for
 
     if args.batch < 1 or args.iters < 1 or args.warmup < 0:
         raise SystemExit("vad bench model: --batch and --iters must be >= 1, --warmup >= 0")
@@ -36,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     if device.type == "cuda" and not torch.cuda.is_available():
         raise SystemExit("vad bench model: --device cuda, but no CUDA device is available")
     model = build_model(cfg).to(device)
-    res = bench_model(model, cfg.data.image_size, args.batch, args.warmup, args.iters, bf16=False if args.fp32 else None)
+    res = bench_model(model, cfg.data.image_size, args.batch, args.warmup, args.iters, bf16={"auto": None, "fp32": False, "bf16": True}[args.precision])
     if args.json:
         print(json.dumps({"config": cfg.name, **dataclasses.asdict(res)}, indent=2))
         return 0

@@ -17,7 +17,8 @@ def run(args: argparse.Namespace) -> int:
 
     from vad.config import resolve_config
     from vad.model.build import build_model
-    from vad.model.summary import device_for, summarize
+    from vad.model.device import device_for
+    from vad.model.summary import summarize
 
     cfg = resolve_config(args.config, args.set)
     torch.manual_seed(cfg.seed)

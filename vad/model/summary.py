@@ -10,8 +10,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import torch
-
 from vad.model.example_inputs import example_inputs
 from vad.model.vad import MODULES, VAD
 
@@ -59,9 +57,3 @@ def summarize(model: VAD, image_size: tuple[int, int], cameras: int = 6) -> list
     )
     return rows
 
-
-def device_for(name: str) -> torch.device:
-    """'auto' -> cuda when present, else cpu; anything else is passed to torch.device."""
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(name)

@@ -85,23 +85,26 @@ class VAD(nn.Module):
         motion = self.motion_head(agents.features, agent_xy, maps.features, map_xy)
         context = agents.features + motion.features.max(2).values  # agents with their motion context
         plans = self.planning_head(context, agent_xy, maps.features, map_xy, inputs.ego_status)
-        command = inputs.command.long().clamp(0, plans.shape[1] - 1)
+        command = inputs.command.long()
+        if command.numel() and (int(command.min()) < 0 or int(command.max()) >= plans.shape[1]):
+            raise ValueError(f"Inputs.command holds {command.tolist()}; valid values are 0..{plans.shape[1] - 1}")
         plan = plans[torch.arange(plans.shape[0], device=plans.device), command]
+        f = lambda x: x.float()  # noqa: E731 - the contract is float32, also under autocast
         return Prediction(
-            boxes=agents.boxes,
-            class_logits=agents.class_logits[-1],
-            motion=motion.offsets + agent_xy[:, :, None, None],
-            mode_logits=motion.mode_logits,
-            map_points=maps.points[-1],
-            map_logits=maps.class_logits[-1],
-            plans=plans,
-            plan=plan,
+            boxes=f(agents.boxes),
+            class_logits=f(agents.class_logits[-1]),
+            motion=f(motion.offsets + agent_xy[:, :, None, None]),
+            mode_logits=f(motion.mode_logits),
+            map_points=f(maps.points[-1]),
+            map_logits=f(maps.class_logits[-1]),
+            plans=f(plans),
+            plan=f(plan),
             bev=bev,
             aux={
-                "agent_logits": agents.class_logits,  # per decoder layer (B, Q_a, 10)
-                "agent_codes": agents.codes,  # per decoder layer (B, Q_a, 10), vad.model.box_code
-                "map_logits": maps.class_logits,  # per decoder layer (B, Q_m, 3)
-                "map_points": maps.points,  # per decoder layer (B, Q_m, P, 2) [m]
-                "motion_offsets": motion.offsets,  # (B, Q_a, K, T_f, 2) [m] relative to the predicted centre
+                "agent_logits": [f(x) for x in agents.class_logits],  # per decoder layer (B, Q_a, 10)
+                "agent_codes": [f(x) for x in agents.codes],  # per decoder layer (B, Q_a, 10), vad.model.box_code
+                "map_logits": [f(x) for x in maps.class_logits],  # per decoder layer (B, Q_m, 3)
+                "map_points": [f(x) for x in maps.points],  # per decoder layer (B, Q_m, P, 2) [m]
+                "motion_offsets": f(motion.offsets),  # (B, Q_a, K, T_f, 2) [m] relative to the predicted centre
             },
         )
