@@ -59,9 +59,9 @@ def check_scene(agents: list[Agent], traj: Trajectories, drivable, every: int = 
     vehicle = np.array([a.kind == "vehicle" for a in agents])
     ego_hits = off = agent_hits = 0
     for k in range(0, len(traj.t), every):
-        boxes = {}
+        boxes: dict[int, np.ndarray] = {}
 
-        def box(i):
+        def box(i: int, k: int = k, boxes: dict = boxes) -> np.ndarray:
             if i not in boxes:
                 boxes[i] = footprint(*centres[k, i], traj.pose[k, i, 2], agents[i].size[0], agents[i].size[1])
             return boxes[i]

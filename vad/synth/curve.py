@@ -108,7 +108,7 @@ class Curve:
     def sample(self, step: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
         """Dense samples: poses (N, 3) (x, y, yaw) and arc length s (N,) [m], both ends included."""
         out, ss, s_acc = [], [], 0.0
-        for pose, p in zip(self.piece_starts(), self.pieces):
+        for pose, p in zip(self.piece_starts(), self.pieces, strict=True):
             n = max(int(math.ceil(p.length / step)), 1)
             s = np.linspace(0.0, p.length, n + 1)[:-1]
             out.append(advance(pose, p, s))
@@ -121,7 +121,7 @@ class Curve:
     def polyline(self, tolerance: float = 0.01) -> np.ndarray:
         """A sparse (N, 2) polyline within `tolerance` [m] of the curve (for map records)."""
         pts = []
-        for pose, p in zip(self.piece_starts(), self.pieces):
+        for pose, p in zip(self.piece_starts(), self.pieces, strict=True):
             if p.kind == "S":
                 n = 1
             else:  # chord sag of an arc step l is l^2 / (8 R)
@@ -133,7 +133,7 @@ class Curve:
     def arclines(self) -> list[dict]:
         """One devkit `arcline_path_3` record per piece (shape, radius, 3 segment lengths)."""
         recs = []
-        for pose, p in zip(self.piece_starts(), self.pieces):
+        for pose, p in zip(self.piece_starts(), self.pieces, strict=True):
             if p.kind == "S":
                 shape, lengths, radius = "LSL", [0.0, p.length, 0.0], 1000.0
             else:

@@ -27,14 +27,14 @@ def lidar_sweep(world_to_lidar: np.ndarray, boxes: np.ndarray) -> tuple[np.ndarr
     pts = [np.concatenate(rings)]
     counts = np.zeros(len(boxes), dtype=np.int64)
     g = np.array(_FACE_GRID)
-    for i, (x, y, z, l, w, h, yaw) in enumerate(np.asarray(boxes, dtype=np.float64).reshape(-1, 7)):
+    for i, (x, y, z, length, w, h, yaw) in enumerate(np.asarray(boxes, dtype=np.float64).reshape(-1, 7)):
         if np.hypot(x - origin[0], y - origin[1]) > LIDAR_RANGE:
             continue
         u, v = np.meshgrid(g, g, indexing="ij")
         faces = []
         for sx, sy in ((1, 0), (-1, 0), (0, 1), (0, -1)):  # front, back, left, right faces
-            along = u.ravel() * (w if sx else l)
-            lx = sx * l / 2 + (0 if sx else along)
+            along = u.ravel() * (w if sx else length)
+            lx = sx * length / 2 + (0 if sx else along)
             ly = sy * w / 2 + (0 if sy else along)
             faces.append(np.stack([np.broadcast_to(lx, along.shape), np.broadcast_to(ly, along.shape), v.ravel() * h], -1))
         local = np.concatenate(faces)

@@ -97,7 +97,7 @@ def build_map_json(loc: LocationMap, seed: int) -> dict:
             layers["road_segment"].append({
                 "token": rec_token("road_segment", kind, "junction"), "polygon_token": g.polygon(tile.junction),
                 "is_intersection": True, "drivable_area_token": da_tok})
-        for k, (pts, rid) in enumerate(tile.lane_dividers):
+        for k, (pts, _rid) in enumerate(tile.lane_dividers):
             line_tok = g.line(pts)
             node_toks = next(ln["node_tokens"] for ln in g.lines if ln["token"] == line_tok)
             layers["lane_divider"].append({

@@ -19,7 +19,13 @@ from vad.synth.camera_images import render_views
 from vad.synth.checks import SceneCheck
 from vad.synth.lidar import lidar_sweep
 from vad.synth.map_writer import write_json
-from vad.synth.nuscenes_tables import attribute_table, attribute_token, category_table, category_token, visibility_table
+from vad.synth.nuscenes_tables import (
+    attribute_table,
+    attribute_token,
+    category_table,
+    category_token,
+    visibility_table,
+)
 from vad.synth.rig import Sensor
 from vad.synth.scenario import ScenePlan
 from vad.synth.simulate import SIM_DT, Trajectories

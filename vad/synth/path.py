@@ -31,7 +31,7 @@ class Path:
     @staticmethod
     def from_curves(curves: list[Curve], lane_ids: list[str]) -> Path:
         xs, hs, ss, ks, spans, s0 = [], [], [], [], [], 0.0
-        for c, lid in zip(curves, lane_ids):
+        for c, lid in zip(curves, lane_ids, strict=True):
             poses, s = c.sample(STEP)
             k = np.zeros(len(s))
             acc = np.concatenate([[0.0], np.cumsum([p.length for p in c.pieces])])
@@ -53,7 +53,7 @@ class Path:
         seg = np.diff(pts, axis=0)
         seg_len = np.linalg.norm(seg, axis=1)
         out = [pts[:1]]
-        for a, d, n in zip(pts[:-1], seg, seg_len):
+        for a, d, n in zip(pts[:-1], seg, seg_len, strict=True):
             m = max(int(np.ceil(n / STEP)), 1)
             out.append(a + d * (np.arange(1, m + 1) / m)[:, None])
         xy = np.concatenate(out)

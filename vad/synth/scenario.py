@@ -51,9 +51,9 @@ def scene_spec(index: int) -> tuple[str | None, str]:
 
 
 def _size(category: str, rng: np.random.Generator) -> tuple[float, float, float]:
-    l, w, h = CATEGORY_SIZES[category]
+    length, w, h = CATEGORY_SIZES[category]
     f = rng.uniform(0.92, 1.08, 3)
-    return (round(l * f[0], 3), round(w * f[1], 3), round(h * f[2], 3))
+    return (round(length * f[0], 3), round(w * f[1], 3), round(h * f[2], 3))
 
 
 def _route(tile: Tile, first: Lane, rng: np.random.Generator, prefer: str | None = None) -> list[Lane]:
@@ -325,7 +325,7 @@ def _background(tile: Tile, plan: ScenePlan, placer: _Placer, rng, ego_path: Pat
         ped = Agent("human.pedestrian.adult", _size("human.pedestrian.adult", rng), "pedestrian", wp, s,
                     v_desired=float(rng.uniform(1.0, 1.5)), start_time=1e9 if standing else 0.0)
         placer.add(ped, xy)
-    for poly, road_id, s_mid in tile.crossings:
+    for _poly, road_id, s_mid in tile.crossings:
         if rng.random() < 0.5:
             continue
         road = tile.roads[road_id]

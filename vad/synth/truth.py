@@ -92,13 +92,13 @@ def keyframe_truth(tracks: SceneTracks, scene_token: str, hazards: list[str]) ->
             v = _rot_local(vel[k, n], yaw0)
             f = np.zeros((T_FUTURE, 2))
             f[fut_ok] = _to_local(tracks.agent_xyz[fut_idx[fut_ok], n, :2], o, yaw0)
-            l, w, h = tracks.agent_lwh[n]
+            length, w, h = tracks.agent_lwh[n]
             agents.append({
                 "instance_token": tracks.instance_tokens[n],
                 "annotation_token": tracks.annotation_tokens[k][n],
                 "category": tracks.categories[n],
                 "detection_name": category_to_detection_name(tracks.categories[n]),
-                "box": [float(x), float(y), float(tracks.agent_xyz[k, n, 2] - o[2]), float(l), float(w), float(h),
+                "box": [float(x), float(y), float(tracks.agent_xyz[k, n, 2] - o[2]), float(length), float(w), float(h),
                         float(wrap_angle(tracks.agent_yaw[k, n] - yaw0)),
                         *(None if not np.isfinite(c) else float(c) for c in v)],
                 "future": _list(f),
