@@ -318,23 +318,36 @@ def _corners(boxes: np.ndarray, grow: float = 0.0) -> np.ndarray:
     )
 
 
-def _regions(pts: np.ndarray, R, o, K, near, width, height) -> np.ndarray:
-    """(N, 4) pixel rectangles (u0, v0, u1, v1) covering the points (N, M, 3); u1 <= u0 when out of view."""
+BOX_EDGES = np.array(
+    [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7)]
+)
+QUAD_EDGES = np.array([(0, 1), (1, 2), (2, 3), (3, 0)])
+
+
+def _regions(
+    pts: np.ndarray, edges: np.ndarray, R, o, K, near, width, height
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pixel rectangles covering convex point sets (N, M, 3) with their edges (E, 2), clipped at z = near.
+
+    -> ((N, 4) rectangles (u0, v0, u1, v1), u1 <= u0 when out of view; (N,) [m] the smallest camera depth
+    of each set, at least `near`: no surface inside it is nearer).
+    """
     cam = (pts - o) @ R  # (N, M, 3) camera frame
     z = cam[..., 2]
     out = np.zeros((pts.shape[0], 4), dtype=np.int64)
-    front = z.min(axis=1) >= near
-    straddle = (z.max(axis=1) >= near) & ~front
-    out[straddle] = (0, 0, width, height)  # crosses the camera plane: test the whole image
-    if front.any():
-        uvw = cam[front] @ K.T
-        uv = uvw[..., :2] / uvw[..., 2:3]  # (F, M, 2) [px]
-        lo = np.floor(uv.min(axis=1)) - 1
-        hi = np.ceil(uv.max(axis=1)) + 1
-        lo = np.clip(lo, 0, [width, height])
-        hi = np.clip(hi, 0, [width, height])
-        out[front] = np.concatenate([lo, hi], axis=1).astype(np.int64)
-    return out
+    for n in np.flatnonzero(z.max(axis=1) >= near):
+        p = cam[n]
+        if z[n].min() < near:  # crosses the near plane: keep the part in front, edges cut at z = near
+            a, b = p[edges[:, 0]], p[edges[:, 1]]
+            cut = (a[:, 2] - near) * (b[:, 2] - near) < 0
+            f = (near - a[cut, 2]) / (b[cut, 2] - a[cut, 2])
+            p = np.concatenate([p[p[:, 2] >= near], a[cut] + f[:, None] * (b[cut] - a[cut])])
+        uvw = p @ K.T
+        uv = uvw[:, :2] / uvw[:, 2:3]  # (M', 2) [px]
+        lo = np.clip(np.floor(uv.min(axis=0)) - 1, 0, [width, height])
+        hi = np.clip(np.ceil(uv.max(axis=0)) + 1, 0, [width, height])
+        out[n] = (lo[0], lo[1], hi[0], hi[1])
+    return out, np.maximum(z.min(axis=1), near)
 
 
 def render_layers(
@@ -381,46 +394,53 @@ def render_layers(
     if shadows:
         casts = (boxes[:, 2] - 0.5 * boxes[:, 5]) < 0.5
         foot = _corners(boxes, lighting.shadow_margin)[:, 4:] * [1.0, 1.0, 0.0]  # (N, 4, 3) on z = 0
-        shadow_regions = _regions(foot, R, o, K, near, width, height)
+        shadow_regions, _ = _regions(foot, QUAD_EDGES, R, o, K, near, width, height)
         for i in np.flatnonzero(casts):
             u0, v0, u1, v1 = shadow_regions[i]
             if u1 > u0 and v1 > v0:
                 _contact_shadow(colour, geo.t_map, rays, R, o, (v0, v1, u0, u1), boxes[i], lighting)
 
     # each agent as its drawn part boxes (most agents: one), culled against the view as a whole
-    agent_regions = _regions(_corners(boxes), R, o, K, near, width, height)  # (N, 4)
+    agent_regions, _ = _regions(_corners(boxes), BOX_EDGES, R, o, K, near, width, height)  # (N, 4)
     in_view = (agent_regions[:, 2] > agent_regions[:, 0]) & (agent_regions[:, 3] > agent_regions[:, 1])
     drawn = [(p, st, lift, i) for i in np.flatnonzero(in_view) for p, st, lift in parts(styles[i], boxes[i])]
     if not drawn:
         return CameraRender(np.clip(colour + 0.5, 0, 255).astype(np.uint8), depth, agent)
     part_boxes = np.stack([d[0] for d in drawn])  # (M, 7)
-    regions = _regions(_corners(part_boxes), R, o, K, near, width, height)  # (M, 4)
+    regions, z_min = _regions(_corners(part_boxes), BOX_EDGES, R, o, K, near, width, height)  # (M, 4), (M,)
 
-    for k in np.flatnonzero((regions[:, 2] > regions[:, 0]) & (regions[:, 3] > regions[:, 1])):
+    # front to back: pixels already nearer than a box's nearest corner are never ray-tested against it
+    visible = (regions[:, 2] > regions[:, 0]) & (regions[:, 3] > regions[:, 1])
+    for k in sorted(np.flatnonzero(visible), key=lambda k: z_min[k]):
         x, y, z, ln, w, h, yaw = part_boxes[k]
         _, part_style, lift, i = drawn[k]
         u0, v0, u1, v1 = regions[k]
+        rr, cc = np.nonzero(depth[v0:v1, u0:u1] > z_min[k])  # candidate pixels of the rectangle
+        if rr.size == 0:
+            continue
+        rr, cc = rr + v0, cc + u0
         cy, sy = np.cos(yaw), np.sin(yaw)
         ox, oy, oz = o[0] - x, o[1] - y, o[2] - z
         ob = np.array([cy * ox + sy * oy, -sy * ox + cy * oy, oz])  # camera centre in the box frame
-        # camera rays of the region straight into the box frame: world = R @ ray, box = Rz(-yaw) @ world
+        if np.all(np.abs(ob) < [0.5 * ln, 0.5 * w, 0.5 * h]):
+            continue  # the camera is inside this box: nothing of it is drawn
+        # camera rays straight into the box frame: world = R @ ray, box = Rz(-yaw) @ world
         Rb = np.array([[cy, sy, 0.0], [-sy, cy, 0.0], [0.0, 0.0, 1.0]]) @ R
-        db = np.einsum("ij,hwj->ihw", Rb, rays[v0:v1, u0:u1])  # (3, h', w')
-        half = np.array([0.5 * ln, 0.5 * w, 0.5 * h])[:, None, None]
+        db = Rb @ rays[rr, cc].T  # (3, m): rows are the box-frame x, y, z of the rays
+        half = np.array([[0.5 * ln], [0.5 * w], [0.5 * h]])
         with np.errstate(divide="ignore", invalid="ignore"):
             inv = 1.0 / db
-            ta = (-half - ob[:, None, None]) * inv
-            tb = (half - ob[:, None, None]) * inv
-        tmin = np.minimum(ta, tb)  # (3, h', w') slab entry per axis
-        tnear = tmin.max(axis=0)  # nan only on exact slab planes, where the test below fails
-        tfar = np.maximum(ta, tb).min(axis=0)
-        hit = (tnear <= tfar) & (tnear > near) & (tnear < depth[v0:v1, u0:u1])
-        rr, cc = np.nonzero(hit)
-        if rr.size == 0:
+            ta = (-half - ob[:, None]) * inv
+            tb = (half - ob[:, None]) * inv
+        tmin = np.minimum(ta, tb)  # (3, m) slab entry per axis
+        tmax = np.maximum(ta, tb)
+        tnear = np.maximum(np.maximum(tmin[0], tmin[1]), tmin[2])  # nan only on exact slab planes: no hit
+        tfar = np.minimum(np.minimum(tmax[0], tmax[1]), tmax[2])
+        hit = (tnear <= tfar) & (tnear > near) & (tnear < depth[rr, cc])
+        if not hit.any():
             continue
-        tn = tnear[rr, cc]  # (n,) [m]
-        axis = np.argmax(tmin[:, rr, cc], axis=0)  # (n,) 0: x, 1: y, 2: z
-        dbh = db[:, rr, cc]  # (3, n)
+        rr, cc, tn, tmin, dbh = rr[hit], cc[hit], tnear[hit], tmin[:, hit], db[:, hit]  # dbh: (3, n)
+        axis = np.where(tmin[0] == tn, 0, np.where(tmin[1] == tn, 1, 2))  # (n,) entry axis: 0 x, 1 y, 2 z
         positive = dbh[axis, np.arange(rr.size)] > 0  # moving along +axis: enters through the negative face
         face = np.where(
             axis == 0,
@@ -443,9 +463,9 @@ def render_layers(
         shade = _face_shades(yaw, lighting)[face] + lighting.view_strength * facing  # (n,)
         col *= np.where(glow, 1.0, shade).astype(np.float32)[:, None]
         col = _fog(col, tn * ray_len, lighting)
-        colour[v0 + rr, u0 + cc] = col
-        depth[v0 + rr, u0 + cc] = tn
-        agent[v0 + rr, u0 + cc] = i
+        colour[rr, cc] = col
+        depth[rr, cc] = tn
+        agent[rr, cc] = i
 
     image = np.clip(colour + 0.5, 0, 255).astype(np.uint8)
     return CameraRender(image=image, depth=depth, agent=agent)
