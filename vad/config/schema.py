@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from eval.config import EvalConfig
+from eval.demo_config import DemoConfig
 from safety.config import FilterConfig
 from vad.data.config import DataConfig
 from vad.infer.config import PredictConfig
@@ -29,3 +30,4 @@ class Config:
     predict: PredictConfig = field(default_factory=PredictConfig)
     filter: FilterConfig = field(default_factory=FilterConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
+    demo: DemoConfig = field(default_factory=DemoConfig)

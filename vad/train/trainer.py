@@ -52,6 +52,8 @@ class TrainSummary:
     best_val: dict[str, float] = field(default_factory=dict)
     run_dir: str = ""
     samples_per_s: float = 0.0
+    world_size: int = 1
+    peak_memory_mb: float = 0.0  # CUDA peak allocated memory (0 on the CPU)
 
 
 def config_mismatch(a: dict, b: dict, sections=ARCHITECTURE_SECTIONS) -> list[str]:
@@ -211,7 +213,7 @@ class Trainer:
         """One JSON line per optimizer step in RUN_DIR/losses.jsonl (rank 0; appended on resume)."""
         if self.info.is_main:
             with open(self.run_dir / "losses.jsonl", "a") as f:
-                f.write(json.dumps({"step": self.step, **losses}) + "\n")
+                f.write(json.dumps({"step": self.step, "time": round(time.time(), 3), **losses}) + "\n")
 
     def _stop_on_time(self, started: float) -> bool:
         budget = self.cfg.train.time_budget_s
@@ -268,8 +270,10 @@ class Trainer:
         barrier(self.info)
         seconds = time.monotonic() - started
         samples = (self.step - first_step) * self.cfg.train.batch_size * self.info.world_size
+        peak = torch.cuda.max_memory_allocated() / 2**20 if self.info.device.type == "cuda" else 0.0
         summary = TrainSummary(steps=self.step, seconds=seconds, last_losses=losses, best_val=self.best_val,
-                               run_dir=str(self.run_dir), samples_per_s=samples / max(seconds, 1e-9))
+                               run_dir=str(self.run_dir), samples_per_s=samples / max(seconds, 1e-9),
+                               world_size=self.info.world_size, peak_memory_mb=peak)
         if self.writer is not None:
             self.writer.close()
         if self.info.is_main:

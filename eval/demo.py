@@ -1,0 +1,178 @@
+"""`vad demo`: the whole pipeline on the synthetic world, each stage through its own `vad` command.
+
+    world (vad data synth) -> records (vad data convert) -> train two nano variants, with and without ego
+    status (vad train) -> predictions (vad predict) and a constant-velocity baseline -> filtered plans, QP
+    and NLP, on the predicted scene and on the GT ("oracle") scene (vad filter) -> report (vad eval)
+
+Every stage writes its output atomically and is skipped when that output is already there, so re-running
+reuses what exists (delete a file or folder to redo its stage). `quick=True` shrinks every stage to run in
+a few minutes for CI; its numbers mean nothing and the output says so.
+"""
+
+from __future__ import annotations
+
+import json
+import shlex
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from eval.demo_config import DemoConfig
+
+REPO = Path(__file__).resolve().parents[1]
+VARIANTS = {"ego_status": ["model.use_ego_status=true"], "no_ego_status": ["model.use_ego_status=false"]}
+
+
+class DemoError(RuntimeError):
+    """A stage failed; the message names the stage and the command to rerun it alone."""
+
+
+@dataclass
+class DemoRun:
+    out: Path
+    cfg: DemoConfig
+    quick: bool
+    sets: list[str] = field(default_factory=list)  # user --set overrides passed to train
+    timings_s: dict[str, float] = field(default_factory=dict)
+    log: list[str] = field(default_factory=list)
+
+    # --- plumbing ----------------------------------------------------------------------------------------
+    def vad(self, stage: str, argv: list[str]) -> None:
+        from vad.cli import main
+
+        line = "vad " + " ".join(shlex.quote(a) for a in argv)
+        print(f"\n[demo] {stage}: {line}", flush=True)
+        self.log.append(line)
+        t0 = time.monotonic()
+        code = main(argv)
+        self.timings_s[stage] = self.timings_s.get(stage, 0.0) + time.monotonic() - t0
+        if code:
+            raise DemoError(f"stage '{stage}' failed (exit {code}); rerun it alone with: {line}")
+
+    def skip(self, stage: str, path: Path) -> bool:
+        if path.exists():
+            print(f"[demo] {stage}: reusing {path}", flush=True)
+            return True
+        return False
+
+    @property
+    def preset(self) -> str:
+        p = Path(self.cfg.preset)
+        return str(p if p.is_absolute() else REPO / p)
+
+    # --- stages --------------------------------------------------------------------------------------------
+    def world(self) -> Path:
+        world = self.out / "world"
+        if not self.skip("world", world / "v1.0-synth"):
+            scenes = self.cfg.quick_scenes if self.quick else self.cfg.scenes
+            argv = ["data", "synth", "--out", str(world), "--scenes", str(scenes), "--seed", "0",
+                    "--image-size", *map(str, self.cfg.image_size), "--workers", str(self.cfg.workers),
+                    "--overwrite"]
+            if self.quick:
+                argv += ["--set", f"synth.scene_seconds={self.cfg.quick_scene_seconds}"]
+            self.vad("world", argv)
+        return world
+
+    def records(self, world: Path) -> Path:
+        records = self.out / "records"
+        if not self.skip("records", records / "manifest.json"):
+            self.vad("records", ["data", "convert", "--dataroot", str(world), "--version", "v1.0-synth",
+                                 "--out", str(records), "--overwrite"])
+        return records
+
+    def _steps(self, records: Path) -> int:
+        """Optimizer steps that fit the time budget, from a short timed run (steps 2.. of 6)."""
+        if self.quick:
+            return self.cfg.quick_steps
+        probe = self.out / "runs" / ".calibration"
+        if not (probe / "losses.jsonl").exists():
+            self.vad("calibrate", ["train", "--config", self.preset, "--data", str(records), "--out", str(probe),
+                                   "--no-progress", "--set", "train.steps=6", "--set", "train.ckpt_every=1000",
+                                   "--set", "train.val_max_samples=1", *sum((["--set", s] for s in self.sets), [])])
+        times = [json.loads(ln)["time"] for ln in (probe / "losses.jsonl").read_text().splitlines()]
+        per_step = (times[-1] - times[1]) / max(len(times) - 2, 1) if len(times) >= 3 else \
+            self.cfg.seconds_per_step_guess
+        return max(int(self.cfg.train_minutes * 60 / per_step), 10)
+
+    def train(self, records: Path) -> dict[str, Path]:
+        steps = None
+        ckpts = {}
+        for name, variant in VARIANTS.items():
+            run = self.out / "runs" / name
+            ckpts[name] = run / "last.pt"
+            if self.skip(f"train {name}", run / "summary.json"):
+                continue
+            steps = steps or self._steps(records)
+            budget = 0.0 if self.quick else self.cfg.train_minutes * 60 * 1.15  # hard stop past the estimate
+            sets = [*variant, f"train.steps={steps}", f"train.time_budget_s={budget}",
+                    f"train.ckpt_every={max(steps // 4, 1)}", "train.val_max_samples=60", *self.sets]
+            argv = ["train", "--config", self.preset, "--data", str(records), "--out", str(run)]
+            if (run / "last.pt").exists():
+                argv.append("--resume")  # an interrupted earlier demo: continue it
+            self.vad(f"train {name}", argv + sum((["--set", s] for s in sets), []))
+        return ckpts
+
+    def predict(self, records: Path, ckpts: dict[str, Path]) -> dict[str, Path]:
+        from eval.baselines import write_baseline_predictions
+
+        preds = {}
+        for name, ckpt in ckpts.items():
+            preds[name] = self.out / f"preds_{name}.jsonl"
+            if not self.skip(f"predict {name}", preds[name]):
+                self.vad(f"predict {name}", ["predict", "--ckpt", str(ckpt), "--data", str(records),
+                                              "--split", "val", "--out", str(preds[name])])
+        preds["constant_velocity"] = self.out / "preds_constant_velocity.jsonl"
+        if not self.skip("baseline", preds["constant_velocity"]):
+            n = write_baseline_predictions(records, "val", "constant_velocity", preds["constant_velocity"])
+            print(f"[demo] baseline: {n} constant-velocity plans -> {preds['constant_velocity']}")
+        return preds
+
+    def filter(self, records: Path, main_preds: Path) -> dict[str, Path]:
+        from eval.oracle import write_oracle_scenes
+
+        oracle_scenes = self.out / "oracle_scenes.jsonl"
+        if not self.skip("oracle scenes", oracle_scenes):
+            write_oracle_scenes(main_preds, records, oracle_scenes)
+        filtered = {}
+        for backend in self.cfg.backends:
+            for label, src, flag in ((f"filtered ({backend})", main_preds, "--preds"),
+                                     (f"oracle scene + filter ({backend})", oracle_scenes, "--scenes")):
+                stem = "filtered" if flag == "--preds" else "oracle"
+                path = self.out / f"{stem}_{backend}.jsonl"
+                filtered[label] = path
+                if not self.skip(label, path):
+                    self.vad(label, ["filter", flag, str(src), "--out", str(path), "--backend", backend])
+        return filtered
+
+    def report(self, records: Path, preds: dict[str, Path], filtered: dict[str, Path]) -> Path:
+        report = self.out / "report"
+        argv = ["eval", "--data", str(records), "--out", str(report)]
+        labels = {"ego_status": "learned", "no_ego_status": "learned, no ego status",
+                  "constant_velocity": "constant velocity"}
+        for name, path in preds.items():
+            argv += ["--preds", f"{labels.get(name, name)}={path}"]
+        for label, path in filtered.items():
+            argv += ["--filtered", f"{label}={path}"]
+        self.vad("report", argv)
+        return report
+
+
+def run_demo(out: str | Path, cfg: DemoConfig, quick: bool = False, sets: list[str] | None = None) -> DemoRun:
+    started = time.monotonic()
+    run = DemoRun(Path(out), cfg, quick, list(sets or []))
+    run.out.mkdir(parents=True, exist_ok=True)
+    if quick:
+        print("[demo] --quick: every stage shrunk to run in minutes; its numbers are NOT meaningful", flush=True)
+    world = run.world()
+    records = run.records(world)
+    ckpts = run.train(records)
+    preds = run.predict(records, ckpts)
+    filtered = run.filter(records, preds["ego_status"])
+    report = run.report(records, preds, filtered)
+    run.timings_s["total"] = time.monotonic() - started
+    (run.out / "demo.json").write_text(json.dumps(
+        {"quick": quick, "timings_s": run.timings_s, "commands": run.log, "report": str(report)}, indent=2))
+    minutes = run.timings_s["total"] / 60
+    print(f"\n[demo] done in {minutes:.1f} min; report: {report}/report.md"
+          + ("  (--quick: numbers not meaningful)" if quick else ""), flush=True)
+    return run

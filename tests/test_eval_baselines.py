@@ -1,0 +1,36 @@
+"""The constant-velocity and constant-turn-rate planners on hand-made histories."""
+
+import numpy as np
+import pytest
+
+from eval.baselines import constant_turn_rate, constant_velocity, plan_of
+
+DT = 0.5
+
+
+def test_constant_velocity_extrapolates_the_last_step():
+    hist = np.array([[-8.0, 0.0], [-6.0, 0.0], [-4.0, 0.0], [-2.0, 0.0]])  # 4 m/s straight
+    plan = constant_velocity(hist, np.ones(4, bool))
+    np.testing.assert_allclose(plan, np.stack([2.0 * np.arange(1, 7), np.zeros(6)], 1))
+
+
+def test_no_history_means_standing_still():
+    assert np.all(constant_velocity(np.zeros((4, 2)), np.zeros(4, bool)) == 0)
+
+
+def test_constant_turn_rate_follows_the_circle():
+    r, w, v = 10.0, 0.2, 2.0  # radius [m], turn rate [rad/s], speed [m/s]
+    t = np.arange(-4, 1) * DT
+    ang = w * t  # heading, zero at t0; positions on a left-turning circle through the origin
+    pts = np.stack([r * np.sin(ang), r * (1 - np.cos(ang))], 1)
+    hist = pts[:-1]
+    plan = constant_turn_rate(hist, np.ones(4, bool))
+    tf = np.arange(1, 7) * DT
+    expect = np.stack([r * np.sin(w * tf), r * (1 - np.cos(w * tf))], 1)
+    assert v == pytest.approx(r * w)
+    np.testing.assert_allclose(plan, expect, atol=1e-9)
+
+
+def test_unknown_planner_lists_the_choices():
+    with pytest.raises(ValueError, match="constant_velocity"):
+        plan_of("oracle", np.zeros((4, 2)), np.ones(4, bool))

@@ -1,0 +1,95 @@
+"""`vad bench train`: training throughput (samples/s) of a preset, 1 process vs N processes (torchrun).
+
+Uses `--data RECORDS` or makes a small synthetic world in a temporary folder. Each run trains `--steps`
+optimizer steps; the rate is taken over the steps after the first two (start-up and first-step costs out).
+On a GPU it reports bf16 samples/s and peak memory. The runs are side by side in one invocation, so the
+ratio is meaningful even on a noisy machine; the absolute numbers are not.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--data", default=None, help="records folder (default: a 2-scene synthetic world)")
+    p.add_argument("--steps", type=int, default=12, help="optimizer steps per run")
+    p.add_argument("--procs", default="1,2", help="comma-separated process counts (torchrun for > 1)")
+    p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
+    p.add_argument("--json", action="store_true")
+
+
+def _rate(run: Path, batch: int, world: int) -> float:
+    times = [json.loads(ln)["time"] for ln in (run / "losses.jsonl").read_text().splitlines()]
+    if len(times) < 4:
+        raise RuntimeError(f"{run}: too few steps to time (need >= 4)")
+    return (len(times) - 2) * batch * world / (times[-1] - times[1])
+
+
+def _make_records(tmp: Path, cfg_args: list[str]) -> Path:
+    from vad.cli import main
+
+    world, records = tmp / "world", tmp / "records"
+    if main(["data", "synth", "--out", str(world), "--scenes", "2", "--quiet",
+             "--set", "synth.scene_seconds=8", *cfg_args]) != 0:
+        raise RuntimeError("could not generate the synthetic world")
+    if main(["data", "convert", "--dataroot", str(world), "--version", "v1.0-synth", "--out", str(records)]) != 0:
+        raise RuntimeError("could not convert the synthetic world")
+    return records
+
+
+def run(args: argparse.Namespace) -> int:
+    import torch
+
+    from vad.config import resolve_config
+
+    cfg = resolve_config(args.config, args.set)
+    procs = [int(p) for p in args.procs.split(",")]
+    results = {"config": cfg.name, "batch_per_process": cfg.train.batch_size, "runs": {}}
+    cuda = args.device == "cuda" or (args.device == "auto" and torch.cuda.is_available())
+    with tempfile.TemporaryDirectory(prefix="vad-bench-train-") as tmp:
+        tmp = Path(tmp)
+        records = Path(args.data) if args.data else _make_records(tmp, [])
+        common = ["train", *sum((["--config", c] for c in args.config), []), "--data", str(records),
+                  "--no-progress", "--device", "cuda" if cuda else "cpu",
+                  "--set", f"train.steps={args.steps}", "--set", "train.ckpt_every=100000",
+                  "--set", "train.val_max_samples=1", *sum((["--set", s] for s in args.set), [])]
+        for n in procs:
+            out = tmp / f"run{n}"
+            threads = max(1, (os.cpu_count() or 1) // n)
+            env = {**os.environ, "OMP_NUM_THREADS": str(threads)}
+            launcher = [sys.executable, "-m", "vad.cli"] if n == 1 else \
+                [sys.executable, "-m", "torch.distributed.run", "--standalone", f"--nproc_per_node={n}",
+                 "-m", "vad.cli"]
+            proc = subprocess.run([*launcher, *common, "--out", str(out)], cwd=REPO, env=env,
+                                  capture_output=True, text=True)
+            if proc.returncode != 0:
+                print(f"vad bench train: the {n}-process run failed:\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}",
+                      file=sys.stderr)
+                return 1
+            summary = json.loads((out / "summary.json").read_text())
+            results["runs"][n] = {"samples_per_s": _rate(out, cfg.train.batch_size, n),
+                                  "threads_per_process": threads,
+                                  "peak_memory_mb": summary.get("peak_memory_mb", 0.0)}
+    base = results["runs"][procs[0]]["samples_per_s"]
+    for n in procs:
+        results["runs"][n]["ratio_to_first"] = results["runs"][n]["samples_per_s"] / base
+    if args.json:
+        print(json.dumps(results, indent=2))
+        return 0
+    device = torch.cuda.get_device_name(0) if cuda else f"CPU ({os.cpu_count()} cores)"
+    print(f"training throughput, {cfg.name}, batch {cfg.train.batch_size}/process, {args.steps} steps, {device}"
+          + (", bf16 autocast" if cuda and cfg.train.amp != "none" else ""))
+    print(f"{'processes':>9}  {'threads':>7}  {'samples/s':>9}  {'ratio':>5}  {'peak MB':>8}")
+    for n, r in results["runs"].items():
+        print(f"{n:>9}  {r['threads_per_process']:>7}  {r['samples_per_s']:>9.2f}  {r['ratio_to_first']:>5.2f}"
+              f"  {r['peak_memory_mb']:>8.0f}")
+    return 0

@@ -1,0 +1,26 @@
+"""`vad demo [--out DIR] [--quick]`: the whole pipeline on the synthetic world (see eval/demo.py)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", default="demo_out", help="output folder (re-running reuses what is there)")
+    p.add_argument("--quick", action="store_true", help="a few minutes, for CI; numbers are not meaningful")
+
+
+def run(args: argparse.Namespace) -> int:
+    from eval.demo import DemoError, run_demo
+    from vad.config import resolve_config
+
+    cfg = resolve_config(args.config, [s for s in args.set if s.startswith("demo.")]).demo
+    passthrough = [s for s in args.set if not s.startswith("demo.")]
+    out = args.out if not (args.quick and args.out == "demo_out") else "demo_out_quick"
+    try:
+        run_demo(out, cfg, quick=args.quick, sets=passthrough)
+    except DemoError as e:
+        print(f"vad demo: {e}", file=sys.stderr)
+        return 1
+    return 0
