@@ -22,6 +22,7 @@ def dataset(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("synth") / "ds"
     summary = generate_dataset(root, CFG)
     assert summary.keyframes == 2 * 28 and summary.images == 6 * summary.keyframes
+    assert summary.unsafe_scenes == 0 and summary.annotations > 0
     return root
 
 

@@ -41,4 +41,7 @@ def run(args: argparse.Namespace) -> int:
         f"as {summary.version} in {summary.seconds:.1f} s ({summary.keyframes / max(summary.seconds, 1e-9):.1f} "
         f"keyframes/s; {summary.redraws} scene redraws{'' if summary.renderer else '; grey images: no renderer'})"
     )
+    if summary.unsafe_scenes:
+        print(f"vad data synth: warning: in {summary.unsafe_scenes} scenes the ego still collides or leaves the road "
+              "(see 'checks' in synth/truth.json)", file=sys.stderr)
     return 0

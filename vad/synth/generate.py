@@ -33,6 +33,7 @@ class SynthSummary:
     annotations: int
     locations: tuple[str, ...]
     redraws: int  # scenes drawn again because the ego collided or left the road
+    unsafe_scenes: int  # scenes whose ego still collides or leaves the road after max_attempts draws (see truth)
     renderer: bool  # False: images are plain grey (no renderer module)
     seconds: float  # wall time
 
@@ -146,7 +147,7 @@ def _scene_job(job, locations: dict | None = None):
     ground = scene_ground(plan.tile, bounds, cfg.seed * 1000 + index, cfg.ground_resolution)
     writer = DatasetWriter(root, cfg.version, cfg.seed, rig(cfg.image_size), cfg.image_size, cfg.jpeg_quality)
     n_key = writer.add_scene(index, plan, traj, max(int(round(cfg.scene_seconds * 2)), 1), ground, check, attempts)
-    return writer.scene_part(), n_key, attempts
+    return writer.scene_part(), n_key, attempts, check.ok
 
 
 def generate_dataset(out_dir: str | os.PathLike, cfg: SynthConfig, progress: bool = False,
@@ -175,7 +176,7 @@ def generate_dataset(out_dir: str | os.PathLike, cfg: SynthConfig, progress: boo
         locs_of_scene = scene_locations(cfg)
         locations = {name: build_location(name, cfg.seed, cfg.tile_size) for name in dict.fromkeys(locs_of_scene)}
         writer = DatasetWriter(tmp, cfg.version, cfg.seed, rig(cfg.image_size), cfg.image_size, cfg.jpeg_quality)
-        keyframes = redraws = 0
+        keyframes = redraws = unsafe = 0
         jobs = [(tmp, cfg, i, locs_of_scene[i]) for i in range(cfg.scenes)]
         workers = max(1, min(cfg.workers, cfg.scenes))
         bar = tqdm(total=cfg.scenes, desc="synth scenes", unit="scene", disable=not progress)
@@ -190,10 +191,11 @@ def generate_dataset(out_dir: str | os.PathLike, cfg: SynthConfig, progress: boo
             pool = ProcessPoolExecutor(workers, mp_context=mp.get_context(method))
             parts = pool.map(_scene_job, jobs, chunksize=1)
         try:
-            for part, n_key, attempts in parts:  # in scene order, whatever the number of workers
+            for part, n_key, attempts, safe in parts:  # in scene order, whatever the number of workers
                 writer.merge(part)
                 keyframes += n_key
                 redraws += attempts - 1
+                unsafe += not safe
                 bar.update(1)
                 bar.set_postfix(keyframes=keyframes)
         finally:
@@ -221,5 +223,5 @@ def generate_dataset(out_dir: str | os.PathLike, cfg: SynthConfig, progress: boo
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return SynthSummary(str(out), cfg.version, cfg.scenes, keyframes, keyframes * 6,
-                        len(writer.t["sample_annotation"]), tuple(locations), redraws, renderer_available(),
+                        len(writer.t["sample_annotation"]), tuple(locations), redraws, unsafe, renderer_available(),
                         time.time() - t0)
