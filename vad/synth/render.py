@@ -6,9 +6,10 @@ Per pixel, a ray through the pixel centre (u + 0.5, v + 0.5) is cast from the ca
 - ground: intersection with the plane z = 0, colour looked up in the `GroundRaster` (nearest texel of a
   mip level picked from the pixel's ground footprint, so distant paint fades instead of flickering),
   a soft contact shadow under each agent, distance haze;
-- agents: a vectorised ray / oriented-box slab test over the box's projected bounding rectangle only, giving
-  depth, entry face and hit point; the class style (`vad.synth.render_styles`) paints the face, the face normal
-  shades it against a sun and a fill light.
+- agents: a vectorised ray / oriented-box slab test over the box's projected rectangle only (clipped at
+  the near plane), giving depth, entry face and hit point; the class style (`vad.synth.render_styles`)
+  paints the face, the face normal shades it against a sun, a fill light and a weak light at the camera.
+  Boxes go front to back, and pixels already nearer than a box's nearest corner skip its test.
 Every surface writes only where it is nearer than what the z-buffer holds (true occlusion, any box order).
 
 Frames: world z up; `cam_to_world` (4, 4) maps nuScenes camera coordinates (x right, y down, z forward) to
