@@ -225,3 +225,17 @@ def test_random_lighting_varies_the_picture_but_not_the_geometry():
     lb = render_layers(GROUND, box, ["car"], K, CAM, W, H, lighting=b)
     assert np.array_equal(la.agent, lb.agent) and np.array_equal(la.depth, lb.depth)
     assert not np.array_equal(la.image, lb.image)
+
+
+def test_supersampling_softens_edges_only():
+    boxes, classes = demo_agents()
+    cam = preview_rig(W, H)[1]
+    T = pose_matrix(0.0, -1.8, 0.0) @ cam.cam_to_ego
+    one = render_camera(GROUND, boxes, classes, cam.K, T, W, H).astype(float)
+    four = render_camera(GROUND, boxes, classes, cam.K, T, W, H, supersample=2).astype(float)
+    assert four.shape == one.shape
+    diff = np.abs(four - one).sum(axis=-1)
+    assert np.median(diff) < 12  # the same picture ...
+    assert np.count_nonzero(diff > 60) > 20  # ... with some edge pixels now blended
+    with pytest.raises(ValueError, match="supersample"):
+        render_camera(GROUND, boxes, classes, cam.K, T, W, H, supersample=0)

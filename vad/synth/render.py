@@ -496,6 +496,8 @@ def render_camera(
     cam_to_world: np.ndarray,
     width: int,
     height: int,
+    *,
+    supersample: int = 1,
     **options,
 ) -> np.ndarray:
     """Render one camera image.
@@ -504,7 +506,20 @@ def render_camera(
     (counter-clockwise from +x; extra columns such as velocities are ignored); classes: N nuScenes category
     names ("vehicle.car", "human.pedestrian.adult", ...) or detection-class names; K: (3, 3) intrinsics for
     this width / height; cam_to_world: (4, 4), nuScenes camera convention (x right, y down, z forward).
+    supersample: render s x s rays per pixel and average them (anti-aliased edges, s^2 times the work).
     options: instance_ids (N stable ids: per-instance shade), lighting (`Lighting`), near [m], shadows (bool).
     Returns the (height, width, 3) uint8 RGB image.
     """
-    return render_layers(ground, boxes, classes, K, cam_to_world, width, height, **options).image
+    if int(supersample) != supersample or supersample < 1:
+        raise ValueError(f"supersample must be a positive integer, got {supersample}")
+    s = int(supersample)
+    if s == 1:
+        return render_layers(ground, boxes, classes, K, cam_to_world, width, height, **options).image
+    Ks = np.diag([float(s), float(s), 1.0]) @ np.asarray(
+        K, dtype=np.float64
+    )  # pixel (u, v) -> s x s sub-pixels
+    big = render_layers(
+        ground, boxes, classes, Ks, cam_to_world, int(width) * s, int(height) * s, **options
+    ).image
+    blocks = big.reshape(int(height), s, int(width), s, 3).astype(np.float32).mean(axis=(1, 3))
+    return np.clip(blocks + 0.5, 0, 255).astype(np.uint8)
