@@ -228,7 +228,8 @@ def test_every_drawn_pixel_lies_inside_the_projected_gt_box(category, size):
 
 def _brute_force_hit(origin, direction, boxes):
     """Nearest (box index, depth) along one ray by a scalar slab test per box; -1 for ground or sky."""
-    best, best_t = -1, (-origin[2] / direction[2] if direction[2] < 0 else np.inf)  # the ground hides below it
+    ground_t = -origin[2] / direction[2] if direction[2] < 0 else np.inf  # the ground hides what is below it
+    best, best_t = -1, ground_t
     for i, (x, y, z, ln, w, h, yaw) in enumerate(boxes):
         c, s = np.cos(yaw), np.sin(yaw)
         rot = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # world -> box frame
