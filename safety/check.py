@@ -35,6 +35,7 @@ class Verification:
     ok: bool  # every enabled constraint (with the t0 rule) and the kinematic limits hold
     kinematics_ok: bool
     failures: tuple[str, ...]
+    shortfall: float = 0.0  # summed worst shortfall of the enabled constraints [m | rad], collision x10
 
 
 def barrier_bound(h0: np.ndarray, times: np.ndarray, cfg) -> np.ndarray:
@@ -49,8 +50,8 @@ def _ego_centers(pos: np.ndarray, yaw: np.ndarray, ego) -> np.ndarray:
     return pos + ego.rear_axle_to_center * np.stack([np.cos(yaw), np.sin(yaw)], -1)
 
 
-def _agents(inp, cfg, tracks: Tracks, pos, yaw, times, failures) -> tuple[float, float, float, float]:
-    """(margin, t0 margin, collision margin, t0 collision) and appends failures."""
+def _agents(inp, cfg, tracks: Tracks, pos, yaw, times, failures, short_out) -> tuple[float, float, float, float]:
+    """(margin, t0 margin, collision margin, t0 collision); appends failures and the worst shortfall."""
     if len(tracks) == 0:
         return math.inf, math.inf, math.inf, math.inf
     ego = inp.ego
@@ -69,6 +70,7 @@ def _agents(inp, cfg, tracks: Tracks, pos, yaw, times, failures) -> tuple[float,
     vals, coll = min_clearance(e_ctr, e_yaw, real, a_pos, a_yaw, tracks.sizes, cfg.tolerance)
     if coll < -cfg.tolerance:
         failures.append(f"collision: real footprint overlaps an agent by {-coll:.3f} m")
+        short_out.append(10.0 * -coll)
     if cfg.agent_rule == "centre":
         d = a_pos - e_ctr[None]  # fixed ego t0 axes
         h = np.maximum(np.abs(d[..., 0]) - cfg.agent_front_margin, np.abs(d[..., 1]) - cfg.agent_side_margin)
@@ -86,6 +88,7 @@ def _agents(inp, cfg, tracks: Tracks, pos, yaw, times, failures) -> tuple[float,
     short = h < bound - cfg.tolerance
     if short.any():
         a, p = np.unravel_index(int(np.argmax(bound - h)), h.shape)
+        short_out.append(float(bound[a, p] - h[a, p]))
         failures.append(f"agent: clearance {h[a, p]:.3f} m < bound {bound[a, p]:.3f} m "
                         f"(agent {int(tracks.agent[a])}, t={tau[p]:.2f} steps)")
     return margin, float(h0.min()), coll, coll0
@@ -115,7 +118,7 @@ def _near(lines: list, bbox: np.ndarray, dist: float) -> np.ndarray:
     return arr[keep]
 
 
-def _boundary(inp, cfg, polys, bbox, poly0, path, times, failures) -> tuple[float, float]:
+def _boundary(inp, cfg, polys, bbox, poly0, path, times, failures, short_out) -> tuple[float, float]:
     reach = cfg.boundary_margin + cfg.prefilter_distance
     lines = _near(_map_lines(inp, BOUNDARY, cfg), bbox, reach)
     if len(lines) == 0:
@@ -128,6 +131,7 @@ def _boundary(inp, cfg, polys, bbox, poly0, path, times, failures) -> tuple[floa
     short = dist < bound - cfg.tolerance
     if short.any():
         b, p = np.unravel_index(int(np.argmax(bound - dist)), dist.shape)
+        short_out.append(float(bound[b, p] - dist[b, p]))
         failures.append(f"boundary: {'crossed' if crossed[b] else f'margin {dist[b, p]:.3f} m'} "
                         f"< bound {bound[b, p]:.3f} m at t={times[p]:.2f} steps")
     return float(dist.min()), float(h0.min())
@@ -154,7 +158,7 @@ def _heading_margin(polys, yaws, lines, cfg) -> np.ndarray:
     return out
 
 
-def _direction(inp, cfg, polys, bbox, yaws, poly0, times, failures) -> tuple[float, float]:
+def _direction(inp, cfg, polys, bbox, yaws, poly0, times, failures, short_out) -> tuple[float, float]:
     lines = _near(_map_lines(inp, DIVIDER, cfg), bbox, cfg.divider_radius)
     if len(lines) == 0:
         return math.inf, math.inf
@@ -164,6 +168,7 @@ def _direction(inp, cfg, polys, bbox, yaws, poly0, times, failures) -> tuple[flo
     short = m < bound - cfg.tolerance
     if short.any():
         p = int(np.argmax(bound - m))
+        short_out.append(float(bound[p] - m[p]))
         failures.append(f"direction: heading margin {m[p]:.3f} rad < bound {float(bound[p]):.3f} at t={times[p]:.2f}")
     return float(m.min()), h0
 
@@ -182,24 +187,31 @@ def verify(inp: FilterInput, plan: np.ndarray, cfg, tracks: Tracks | None = None
     tau = times.reshape(P)
     tracks = agent_tracks(inp, cfg) if tracks is None else tracks
     agent_f: list[str] = []
-    am, am0, cm, cm0 = _agents(inp, cfg, tracks, pos, yaws, times, agent_f)
+    agent_s: list[float] = []
+    am, am0, cm, cm0 = _agents(inp, cfg, tracks, pos, yaws, times, agent_f, agent_s)
     polys, bbox = _footprints(pos.reshape(P, 2), yaws.reshape(P), inp.ego)
     poly0, bbox0 = _footprints(np.zeros((1, 2)), np.zeros(1), inp.ego)
     poly0 = poly0[0]
     bbox = np.concatenate([np.minimum(bbox[:2], bbox0[:2]), np.maximum(bbox[2:], bbox0[2:])])
     path = shapely.LineString(np.vstack([np.zeros((1, 2)), plan])) if len(plan) else shapely.Point(0, 0)
     bound_f: list[str] = []
-    bm, bm0 = _boundary(inp, cfg, polys, bbox, poly0, path, tau, bound_f)
+    bound_s: list[float] = []
+    bm, bm0 = _boundary(inp, cfg, polys, bbox, poly0, path, tau, bound_f, bound_s)
     dir_f: list[str] = []
-    dm, dm0 = _direction(inp, cfg, polys, bbox, yaws.reshape(P), poly0, tau, dir_f)
+    dir_s: list[float] = []
+    dm, dm0 = _direction(inp, cfg, polys, bbox, yaws.reshape(P), poly0, tau, dir_f, dir_s)
     kin = kinematic_violations(plan, inp.dt, inp.ego.speed, inp.ego.accel, cfg, cfg.tolerance)
+    shortfall = 0.0
     if cfg.agents:
         failures += agent_f
+        shortfall += sum(agent_s)
     if cfg.boundary:
         failures += bound_f
+        shortfall += sum(bound_s)
     if cfg.direction:
         failures += dir_f
+        shortfall += sum(dir_s)
     if cfg.kinematics:
         failures += [f"kinematics: {k}" for k in kin]
     return Verification(margins=Margins(am, bm, dm, cm), t0=Margins(am0, bm0, dm0, cm0), ok=not failures,
-                        kinematics_ok=not kin, failures=tuple(failures))
+                        kinematics_ok=not kin, failures=tuple(failures), shortfall=shortfall)

@@ -4,9 +4,10 @@ For one plan:
 1. invalid input (NaN, shapes, absurd numbers) -> `invalid_input`, the raw plan, a message naming the field;
 2. the raw plan passes the verifier -> `unchanged`, bit for bit;
 3. the backend solves; its plan passes the verifier (safety.check) -> `solved`;
-4. otherwise the minimum-violation plan -> `relaxed`, unless the solver failed, or that plan breaks the
-   kinematic limits where braking does not, or its real footprint overlaps an agent deeper than emergency
-   braking along the raw path does -> `fallback` (the braking profile).
+4. otherwise the minimum-violation plan among the backend's candidates and a jerk-limited emergency
+   braking profile along the raw path, ranked by (kinematic limits broken, summed constraint shortfall with
+   a real-footprint overlap counted 10x): a backend candidate -> `relaxed`, the braking profile (or a
+   failed solver) -> `fallback`.
 Never raises: an unexpected error inside a backend also ends in `fallback`, with its message.
 """
 
@@ -30,11 +31,6 @@ from safety.tracks import agent_tracks
 from safety.validate import validate_input
 
 UNKNOWN = Margins(math.nan, math.nan, math.nan, math.nan)
-
-
-def _violation(v: Verification, tol: float) -> float:
-    """How badly a verified plan breaks the rules, for choosing between candidates (0 = passes)."""
-    return 0.0 if v.ok else 1.0 + len(v.failures)
 
 
 class SafetyFilter:
@@ -63,38 +59,33 @@ class SafetyFilter:
                                 1e3 * (time.perf_counter() - start), 0, raw_v.margins, raw_v.margins,
                                 raw_v.kinematics_ok, "")
         iterations, note = 0, ""
-        candidate, cand_v = None, None
+        candidates: list[tuple[np.ndarray, Verification]] = []
         try:
             prep = prepare(inp, cfg, tracks)
             out = self.backend.solve(prep, cfg)
             iterations = out.iterations
             note = out.message
-            if out.converged and np.all(np.isfinite(out.plan)):
-                candidate = out.plan
-                cand_v = verify(inp, candidate, cfg, tracks)
-                for earlier in out.earlier[:2] if not cand_v.ok else ():  # an SQP round can overshoot
-                    v = verify(inp, earlier, cfg, tracks)
-                    if v.ok:
-                        candidate, cand_v = earlier, v
-                        break
+            if out.converged:
+                for plan in (out.plan,) + tuple(out.earlier):  # an SQP round can overshoot: earlier ones too
+                    if np.all(np.isfinite(plan)):
+                        v = verify(inp, plan, cfg, tracks)
+                        candidates.append((plan, v))
+                        if v.ok:
+                            return self._result(inp, FilterStatus.SOLVED, plan, v, raw_v, iterations, "", start)
         except Exception as e:  # never raise: a backend failure becomes a fallback
             note = f"{type(e).__name__}: {e}"
-        if cand_v is not None and cand_v.ok:
-            return self._result(inp, FilterStatus.SOLVED, candidate, cand_v, raw_v, iterations, "", start)
-        brake = braking_plan(raw, inp.dt, inp.ego.speed, cfg.fallback_decel)
+        brake = braking_plan(raw, inp.dt, inp.ego.speed, cfg.fallback_decel, inp.ego.accel, cfg.max_jerk)
         brake_v = verify(inp, brake, cfg, tracks)
-        use_brake = cand_v is None or (cfg.kinematics and not cand_v.kinematics_ok and brake_v.kinematics_ok) or (
-            cand_v.margins.collision < -cfg.tolerance
-            and brake_v.margins.collision > cand_v.margins.collision + cfg.tolerance)
-        if use_brake:
-            if cand_v is None:
-                why = note or "no candidate plan"
-            else:
-                why = "minimum-violation plan not drivable or colliding deeper than braking: " + "; ".join(
-                    cand_v.failures)
+        # the minimum-violation drivable plan: kinematics first, then the summed constraint shortfall
+        rank = lambda c: (cfg.kinematics and not c[1].kinematics_ok, c[1].shortfall)  # noqa: E731
+        best = min(candidates, key=rank, default=None)
+        if best is None or rank((brake, brake_v)) < rank(best):
+            why = note or "no candidate plan"
+            if best is not None:
+                why = "braking violates less than the best plan found: " + "; ".join(best[1].failures)
             return self._result(inp, FilterStatus.FALLBACK, brake, brake_v, raw_v, iterations, why, start)
-        return self._result(inp, FilterStatus.RELAXED, candidate, cand_v, raw_v, iterations,
-                            "; ".join(cand_v.failures), start)
+        return self._result(inp, FilterStatus.RELAXED, best[0], best[1], raw_v, iterations,
+                            "; ".join(best[1].failures), start)
 
     def _result(self, inp, status, plan, v: Verification, raw_v: Verification, iterations, message, start
                 ) -> FilterResult:

@@ -19,6 +19,7 @@ from safety.backend import SolveOutput
 from safety.kinematic_rows import ROWS_PER_STEP, kinematic_rows
 from safety.linearize import Layout, Rows, linearize
 from safety.objective import cost_matrix, difference_matrix
+from safety.path_speed import retime_along_path
 from safety.prepare import Prepared
 from safety.separation import half_extent
 
@@ -144,6 +145,7 @@ class QPBackend:
     def __init__(self, cfg):
         self.cfg = cfg
         self._problems: dict[tuple[Layout, bool], _Problem] = {}
+        self._path_problems: dict = {}
 
     def problem(self, layout: Layout, soft: bool) -> _Problem:
         key = (layout, soft)
@@ -183,5 +185,8 @@ class QPBackend:
                 feasible.append(new)
             if step < 1e-3:
                 break
+        earlier = [p for p in reversed(feasible[:-1] if not soft else feasible)]
+        if soft or not feasible:  # the 2-D rounds ended without a feasible point: also re-time the raw path
+            earlier = retime_along_path(prep, cfg, layout, self._path_problems, constraint_rows) + earlier
         return SolveOutput(plan, it, max_slack, True, "minimum-violation (soft) round" if soft else "",
-                           tuple(p for p in reversed(feasible[:-1] if not soft else feasible)))
+                           tuple(earlier))

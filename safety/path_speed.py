@@ -1,0 +1,134 @@
+"""A second QP candidate: keep the raw path, re-time the plan along it (slow down, stop, or speed up).
+
+Most real conflicts (a queue, a car cutting in, a pedestrian) are resolved by braking on the same path;
+the full 2-D SQP can wander off in a crowded scene where that works. Variables: arc lengths s_t along the
+raw path (origin first, extended straight beyond its end); positions z = path(s), linearised around the
+iterate as z ~ z_k + G (s - s_k) with G the path tangents, so the very same rows (safety.linearize, the
+QP's kinematic rows) apply: A_z G s >= l - A_z (z_k - G s_k). Objective: the arc-length deviation from
+the raw timing, per step and smoothly. OSQP, one structure per layout, updated and warm-started.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+from safety.kinematic_rows import ROWS_PER_STEP
+from safety.linearize import Layout, linearize
+from safety.prepare import Prepared
+
+EXTEND = 30.0  # [m] straight extension beyond the raw path's end
+INF = osqp.constant("OSQP_INFTY")
+
+
+def _path(plan: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    pts = np.vstack([np.zeros((1, 2)), plan])
+    seg = np.diff(pts, axis=0)
+    keep = np.linalg.norm(seg, axis=1) > 1e-6
+    pts = np.vstack([pts[:1], pts[1:][keep]])
+    if len(pts) < 2:  # no motion in the raw plan: the path is the t0 heading
+        pts = np.array([[0.0, 0.0], [1.0, 0.0]])
+    d = pts[-1] - pts[-2]
+    pts = np.vstack([pts, pts[-1] + EXTEND * d / np.linalg.norm(d)])
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    return pts, s
+
+
+def _at(pts: np.ndarray, s_path: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    s = np.clip(s, 0.0, s_path[-1])
+    z = np.stack([np.interp(s, s_path, pts[:, 0]), np.interp(s, s_path, pts[:, 1])], 1)
+    i = np.clip(np.searchsorted(s_path, s, side="right") - 1, 0, len(pts) - 2)
+    tan = pts[i + 1] - pts[i]
+    return z, tan / np.linalg.norm(tan, axis=1, keepdims=True)
+
+
+class PathProblem:
+    def __init__(self, layout: Layout, cfg, soft: bool):
+        T = layout.horizon
+        self.T, self.soft = T, soft
+        self.m_lin = layout.sep_rows + 2 * layout.dir_rows + ROWS_PER_STEP * T
+        self.n_safety = layout.sep_rows + 2 * layout.dir_rows
+        m = self.m_lin + T  # + trust region rows
+        ns = self.m_lin if soft else 0
+        w = np.asarray(cfg.step_weights, np.float64) if cfg.step_weights else np.ones(T)
+        D = np.zeros((max(T - 1, 0), T))
+        for t in range(T - 1):
+            D[t, t + 1], D[t, t] = 1.0, -2.0
+            if t:
+                D[t, t - 1] = 1.0
+        self.H = np.diag(np.maximum(w, 1e-6)) + cfg.smooth_weight * D.T @ D
+        blocks = [sp.csc_matrix(2 * self.H)] + ([sp.identity(ns) * 1e-2] if soft else [])
+        P = sp.triu(sp.block_diag(blocks, format="csc"), format="csc")
+        Az = sp.csc_matrix((np.ones(m * T), (np.tile(np.arange(m), T), np.repeat(np.arange(T), m))),
+                           shape=(m + ns, T))
+        if soft:
+            eye = sp.identity(ns, format="csc")
+            A = sp.hstack([Az, sp.vstack([eye, sp.csc_matrix((m - ns, ns)), eye], format="csc")], format="csc")
+            self.price = np.full(ns, cfg.slack_weight)
+            self.price[self.n_safety:] *= 100.0
+        else:
+            A = Az
+        A.sort_indices()
+        self.m, self.ns = m, ns
+        self.solver = osqp.OSQP()
+        self.solver.setup(P, np.zeros(T + ns), A, np.full(m + ns, -np.inf), np.full(m + ns, np.inf),
+                          eps_abs=1e-4 if not soft else 1e-3, eps_rel=1e-4 if not soft else 1e-3,
+                          max_iter=cfg.osqp_max_iter if not soft else int(2.5 * cfg.osqp_max_iter),
+                          polishing=False, verbose=False, warm_starting=True, eps_prim_inf=1e-4)
+
+    def solve(self, s_raw, A_s, l_s, center, radius):
+        T = self.T
+        q = -2.0 * self.H @ s_raw
+        A_all = np.vstack([A_s, np.eye(T)])
+        r = min(radius, INF)
+        l = np.concatenate([np.maximum(l_s, -INF), center - r])
+        u = np.concatenate([np.full(self.m_lin, np.inf), center + r])
+        Ax = A_all.T.reshape(-1)
+        if self.soft:
+            q = np.concatenate([q, self.price])
+            l = np.concatenate([l, np.zeros(self.ns)])
+            u = np.concatenate([u, np.full(self.ns, np.inf)])
+            Ax = np.concatenate([Ax, np.ones(2 * self.ns)])
+        self.solver.update(q=q, l=l, u=u, Ax=Ax)
+        return self.solver.solve(raise_error=False)
+
+
+def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_fn, rounds: int = 3
+                      ) -> list[np.ndarray]:
+    """Plans on the raw path, latest round first. `rows_fn(prep, plan, rows, layout, cfg) -> (A_z, l)`."""
+    raw = np.asarray(prep.inp.plan, np.float64)
+    T = len(raw)
+    pts, s_path = _path(raw)
+    s_raw = np.interp(0, [0], [0]) + np.concatenate([np.cumsum(np.linalg.norm(np.diff(
+        np.vstack([np.zeros((1, 2)), raw]), axis=0), axis=1))])
+    s = s_raw.copy()
+    out = []
+    for it in range(rounds):
+        z, tan = _at(pts, s_path, s)
+        rows = linearize(prep, z, cfg, layout)
+        A_z, l = rows_fn(prep, z, rows, layout, cfg)
+        G = np.zeros((2 * T, T))
+        for t in range(T):
+            G[2 * t:2 * t + 2, t] = tan[t]
+        A_s = A_z @ G
+        l_s = l - A_z @ (z.reshape(-1) - G @ s)
+        radius = np.inf if it == 0 else 2.0
+        res = None
+        for soft in (False, True):
+            key = (layout, soft)
+            if key not in problems:
+                problems[key] = PathProblem(layout, cfg, soft)
+            res = problems[key].solve(s_raw, A_s, l_s, s, radius if not soft else min(radius, 4.0))
+            if res.info.status_val in (1, 2) or (soft and res.info.status_val == 7):
+                break
+            res = None
+        if res is None or res.x is None or not np.all(np.isfinite(res.x[:T])):
+            break
+        new = np.maximum.accumulate(np.clip(res.x[:T], 0.0, None))  # never backwards along the path
+        step = float(np.abs(new - s).max())
+        s = new
+        out.append(_at(pts, s_path, s)[0])
+        if step < 1e-3:
+            break
+    return out[::-1]
