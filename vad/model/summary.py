@@ -28,11 +28,19 @@ def summarize(model: VAD, image_size: tuple[int, int], cameras: int = 6) -> list
     device = next(model.parameters()).device
     inputs = example_inputs(1, 1, image_size, cameras).to(device)
     was_training = model.training
+    flags = [p.requires_grad for p in model.parameters()]
     model.eval()
-    # FlopCounterMode's module tracking needs autograd on (it hooks gradients), so no torch.no_grad here
-    with FlopCounterMode(display=False, depth=2) as counter:
-        model(inputs)
-    model.train(was_training)
+    # no autograd graph: FlopCounterMode's module tracker fails on parameters that require grad under
+    # torch.no_grad, so switch requires_grad off for the count instead, and restore it afterwards
+    for p in model.parameters():
+        p.requires_grad_(False)
+    try:
+        with FlopCounterMode(display=False, depth=2) as counter:
+            model(inputs)
+    finally:
+        for p, flag in zip(model.parameters(), flags, strict=True):
+            p.requires_grad_(flag)
+        model.train(was_training)
     counts = counter.get_flop_counts()
     rows = []
     for name in MODULES:
