@@ -1,0 +1,52 @@
+"""The report's plots: the collision-rate chart and one figure per chosen sample (eval.report.selection).
+
+Sample figures show the main model's raw plan with every filtered plan made from it; each caption says why
+the sample was chosen and the sample's scores per source.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from eval.report.scoring import KIND_FILTERED, PlanSource
+from eval.report.selection import select_samples
+
+
+def _score_text(row: dict[str, Any]) -> str:
+    def num(key: str) -> str:
+        v = row.get(key)
+        return f"{v:.2f}" if isinstance(v, float) and math.isfinite(v) else "n/a"
+
+    status = f", {row['status']}" if row.get("status") else ""
+    if num("l2_stp3_3s") == "n/a":
+        return f"{row['source']}: not counted ({row.get('note') or 'no full 3 s GT future'}){status}"
+    return f"{row['source']}: L2 3 s {num('l2_stp3_3s')} m, collision {num('col_box_stp3_3s')}{status}"
+
+
+def write_plots(
+    plot_dir: Path, rows: list[dict[str, Any]], summary: dict[str, Any], sources: list[PlanSource], store: Any,
+    count: int, progress: bool = True,
+) -> list[Path]:
+    """Write the plots into `plot_dir`; returns their paths (collision chart first)."""
+    from tqdm import tqdm
+
+    from eval.plots.collision_bars import plot_collision_bars
+    from eval.plots.sample_figure import plot_sample
+
+    paths = [plot_collision_bars(plot_dir / "collision_rates.png", summary["planning"])]
+    main = sources[0]
+    mine = [s for s in sources if s.kind == KIND_FILTERED and s.variant == main.variant]
+    chosen = select_samples(rows, main.label, mine[0].label if mine else None, count)
+    by_token: dict[str, list[dict[str, Any]]] = {}
+    for r in rows:
+        by_token.setdefault(r["token"], []).append(r)
+    for k, (token, why) in enumerate(tqdm(chosen, desc="plots", unit="plot", leave=False,
+                                         disable=not progress), start=1):
+        record = store.load(token)
+        filtered = {s.label: s.filtered.plans[token].trajectory[:, :2] for s in mine if token in s.filtered.plans}
+        caption = why + "\n" + "\n".join(_score_text(r) for r in by_token.get(token, []) if r["kind"] != "expert")
+        paths.append(plot_sample(plot_dir / f"sample_{k:02d}_{token[:12]}.png", store, record,
+                                 main.preds.lines.get(token), main.preds.plans.get(token), filtered, caption))
+    return paths

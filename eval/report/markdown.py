@@ -1,0 +1,79 @@
+"""report.md of `vad eval`: the tables of a summary (`eval.report.runner`), with what each column means."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from eval.report.table import breakdown_columns, main_columns, markdown_table, perception_columns
+
+COLUMN_NOTES = """\
+Columns: **L2** [m] between the plan and the GT ego trajectory. **collision, exact boxes** (main
+collision metric): heading-aware oriented-box overlap of the ego footprint (4.084 m x 1.85 m) with the GT
+agents moved along their GT futures (python-fcl, `col_box`). **collision, 0.5 m grid**: the ST-P3 / VAD
+occupancy method (`col_occ`: unrotated ego box, steps where the GT trajectory itself collides excluded).
+**boundary** / **direction**: the footprint crosses a GT road boundary / the heading differs from the
+nearest GT divider by more than 30 deg. **intervention**: share of the filter's lines whose plan it changed.
+**deviation from raw**: mean waypoint distance [m] between the filtered and the raw (learned) plan.
+**latency**: the filter's wall time per plan [ms], median / 99th percentile. **n**: samples that count
+(a full 3 s GT future). "expert (GT)" scores the GT ego trajectory itself: the floor. Definitions:
+docs/metrics.md."""
+
+
+def _breakdown_section(title: str, groups: dict[str, dict[str, dict[str, Any]]]) -> list[str]:
+    flat = {f"{g}: {label}": s for g, per in groups.items() for label, s in per.items()}
+    if not flat:
+        return []
+    return [f"## {title}", "", markdown_table(flat, breakdown_columns(), "group: plan source"), ""]
+
+
+def report_markdown(summary: dict[str, Any], plots: list[Path], out_dir: Path) -> tuple[str, str]:
+    """(the whole report.md, the main table alone)."""
+    planning = summary["planning"]
+    main_table = markdown_table(planning, main_columns("stp3"))
+    lines = [
+        "# Planning report: learned vs filtered plans",
+        "",
+        f"{summary['samples']} samples of `{summary['records']}`; plan sources:",
+        "",
+        *[f"- **{label}** ({s['kind']}{', ' + s['backend'] if 'backend' in s else ''}): `{s['file'] or 'records'}`"
+          for label, s in summary["sources"].items()],
+        "",
+        "## Main table: ST-P3 / VAD convention (each number at t = mean over the waypoints up to t)",
+        "",
+        main_table,
+        "",
+        COLUMN_NOTES,
+        "",
+        "## UniAD convention (each number at t = the waypoint at t alone)",
+        "",
+        markdown_table(planning, main_columns("uniad")),
+        "",
+    ]
+    status = {label: s["status_counts"] for label, s in planning.items() if "status_counts" in s}
+    if status:
+        lines += ["## Filter status counts", ""]
+        lines += [f"- {label}: " + ", ".join(f"{k} {v}" for k, v in sorted(c.items())) for label, c in status.items()]
+        lines += [""]
+    lines += _breakdown_section("By command (straight vs turning)", summary["by_command"])
+    hazards = summary["by_hazard"]
+    if set(hazards) - {"none"}:
+        lines += _breakdown_section("By hazard type (scenes of the synthetic world; a sample counts for each of its "
+                                    "scene's hazards)", hazards)
+    else:
+        lines += ["## By hazard type", "", "n/a: the records carry no hazard tags (record.extra['hazards']); "
+                  "only the synthetic world writes them.", ""]
+    if len(summary["by_variant"]) > 1:
+        lines += _breakdown_section("By model variant (each filtered source under the variant whose plans it "
+                                    "filtered)", summary["by_variant"])
+    lines += ["## Perception (per predictions file)", "",
+              markdown_table(summary["perception"], perception_columns(), "predictions"), "",
+              "Map AP by Chamfer distance at 0.5 / 1.0 / 1.5 m (MapTR / VAD); motion metrics as VAD defines them; "
+              "detection through the nuScenes devkit's DetectionEval.", ""]
+    if plots:
+        lines += ["## Plots", ""]
+        lines += [f"![{p.stem}]({p.relative_to(out_dir).as_posix()})" for p in plots]
+        lines += [""]
+    if summary.get("warnings"):
+        lines += ["## Warnings", ""] + [f"- {w}" for w in summary["warnings"]] + [""]
+    return "\n".join(lines), main_table
