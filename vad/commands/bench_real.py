@@ -1,0 +1,56 @@
+"""`vad bench real --data RECORDS --out DIR`: the safety filter on the real nuScenes scenes, in the GT scene.
+
+RECORDS comes from `vad data scenarionet --input ../shared/data/nuscenes-mini-scenarionet --out RECORDS`.
+Writes DIR/report.md (the `vad eval` table: raw vs QP vs NLP per planner), DIR/summary.json, DIR/rows.csv
+and DIR/worst_*.png. The real drivable area is read from `--maps` (default ../shared/data/nuscenes-maps/
+drivable-area); without it the off-road column stays empty. The `[filter]` and `[eval]` config sections
+apply (`--set filter.agent_front_margin=2.0`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+DEFAULT_MAPS = Path("..") / "shared" / "data" / "nuscenes-maps" / "drivable-area"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--data", required=True, help="records folder of the real scenes (vad data scenarionet)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--maps", default=str(DEFAULT_MAPS), help="folder of the *_drivable_area.json GeoJSON files")
+    p.add_argument("--split", default="all", help="records split (default: all)")
+    p.add_argument("--backends", default="qp,nlp", help="comma-separated filter backends: qp, nlp")
+    p.add_argument("--seed", type=int, default=0, help="seed of the expert perturbations")
+    p.add_argument("--max-keyframes", type=int, default=None, help="only the first N keyframes (tests)")
+    p.add_argument("--nlp-stride", type=int, default=1, help="run the (slower) NLP on every N-th keyframe only")
+    p.add_argument("--worst", type=int, default=6, help="number of worst-case BEV plots")
+
+
+def run(args: argparse.Namespace) -> int:
+    from eval.real.bench import run_bench
+    from eval.real.drivable import DrivableAreaError
+    from vad.config import resolve_config
+    from vad.data.record import RecordFormatError
+
+    cfg = resolve_config(args.config, args.set)
+    data = Path(args.data)
+    if not (data / "manifest.json").is_file():
+        print(f"error: {data} is not a records folder (no manifest.json); make one with `vad data scenarionet "
+              "--input ../shared/data/nuscenes-mini-scenarionet --out RECORDS`", file=sys.stderr)
+        return 2
+    maps = Path(args.maps)
+    if not maps.is_dir():
+        print(f"warning: no drivable-area folder at {maps}: the off-road column stays empty", file=sys.stderr)
+        maps = None
+    backends = tuple(b.strip() for b in args.backends.split(",") if b.strip())
+    try:
+        result = run_bench(str(data), args.out, str(maps) if maps else None, cfg.filter, cfg.eval, backends,
+                           args.split, args.seed, args.max_keyframes, args.nlp_stride, args.worst)
+    except (ValueError, KeyError, RecordFormatError, DrivableAreaError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    print(result["paths"]["table"].read_text())
+    print(f"wrote {', '.join(str(p) for p in result['paths'].values())}")
+    return 0
