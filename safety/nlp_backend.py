@@ -7,7 +7,8 @@ follows the reference heading), speeds are |dp_t| / dt, heading changes are atan
 curvature and lateral acceleration are bounded on the exact arc. Every row has a slack priced at
 `slack_weight`. One `nlpsol` (expand=True, SX) per (horizon, capacity), with all numbers as parameters;
 each call only passes new parameter values, bounds and the warm start. IPOPT from a cold start at the raw
-plan fails on hard scenes; from the QP solution it converges.
+plan fails on hard scenes; from the QP solution it converges. The QP's plans stay behind the NLP's own as
+candidates for the wrapper's verification (where IPOPT fails, the message says so).
 """
 
 from __future__ import annotations
@@ -154,7 +155,10 @@ class NLPBackend:
             plan = new
             if step < 1e-3:
                 break
+        # the QP's plans stay candidates behind the NLP's own (the wrapper verifies every one)
+        qp_plans = ((warm.plan,) if warm.converged else ()) + tuple(warm.earlier)
         if not plans:
-            return SolveOutput(plan, iterations, np.inf, False, msg)
+            return SolveOutput(warm.plan, iterations, np.inf, warm.converged, f"{msg}; kept the QP warm start",
+                               qp_plans[1:])
         return SolveOutput(plans[-1], iterations, float(x[2 * T:].max(initial=0.0)), True, msg,
-                           tuple(reversed(plans[:-1])))
+                           tuple(reversed(plans[:-1])) + qp_plans)

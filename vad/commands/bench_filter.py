@@ -32,6 +32,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--map", default="20,100", help="map element counts")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-sweep", action="store_true", help="skip the threshold sweep")
+    p.add_argument("--sweep-backends", default="qp", help="backends for the sweep (default qp)")
     p.add_argument("--real", action="store_true", help="also the real nuScenes keyframes (../shared/data)")
     p.add_argument("--real-dir", default=str(REAL_DIR), help="ScenarioNet files of the real scenes")
     p.add_argument("--out", default="runs/bench_filter", help="folder for bench.json and the sweep PNG")
@@ -57,14 +58,15 @@ def _bare_osqp_ms(inp, cfg, repeats: int = 20) -> float:
     prob = _Problem(layout, cfg, soft=False)
     rows = linearize(prep, inp.plan, cfg, layout)
     A_z, l_rows = constraint_rows(prep, inp.plan, rows, layout, cfg)
-    prob.solve(inp.plan, A_z, l_rows)  # numbers in place
+    l = np.concatenate([np.maximum(l_rows, -1e30), np.full(prob.nz, -np.inf)])  # no trust region
+    Ax = np.vstack([A_z, np.eye(prob.nz)]).T.reshape(-1)
     times = []
     for _ in range(repeats):
         s = osqp.OSQP()
-        s.setup(prob.P, -2.0 * prob.H @ inp.plan.reshape(-1), prob.A.copy(), np.maximum(l_rows, -1e30),
-                np.full(prob.m, np.inf), eps_abs=cfg.osqp_eps, eps_rel=cfg.osqp_eps,
-                max_iter=cfg.osqp_max_iter, polishing=False, verbose=False)
-        s.update(Ax=A_z.T.reshape(-1))
+        s.setup(prob.P, -2.0 * prob.H @ inp.plan.reshape(-1), prob.A.copy(), l, np.full(prob.m, np.inf),
+                eps_abs=cfg.osqp_eps, eps_rel=cfg.osqp_eps, max_iter=cfg.osqp_max_iter, polishing=False,
+                verbose=False)
+        s.update(Ax=Ax)
         t = time.perf_counter()
         s.solve(raise_error=False)
         times.append(1e3 * (time.perf_counter() - t))
@@ -264,9 +266,9 @@ def run(args: argparse.Namespace) -> int:
             inputs = real_inputs
         else:
             rng = np.random.default_rng(args.seed + 7)
-            inputs = [random_scene(rng, 8, 20) for _ in range(max(args.plans, 20))]
+            inputs = [random_scene(rng, 8, 20) for _ in range(max(args.plans, 4))]
         sweeps = {}
-        for b in backends:
+        for b in [x.strip() for x in args.sweep_backends.split(",") if x.strip() in ("qp", "nlp")]:
             rows = _sweep(base, inputs, b, expert)
             sweeps[f"{b} ({'real' if expert else 'random'} scenes)"] = rows
             print(f"\nthreshold sweep ({b}, {'real keyframes, L2 to the expert' if expert else 'random scenes'}):")

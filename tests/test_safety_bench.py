@@ -1,0 +1,43 @@
+"""`vad bench filter` end to end on a tiny case (the real-scene part skips without ../shared/data)."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from vad.cli import main
+
+REAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "nuscenes-mini-scenarionet"
+
+
+@pytest.mark.slow
+def test_bench_filter_tiny(tmp_path, capsys):
+    out = tmp_path / "bench"
+    rc = main(["bench", "filter", "--backends", "qp", "--plans", "3", "--agents", "0,4", "--map", "4",
+               "--out", str(out)])
+    assert rc == 0
+    report = json.loads((out / "bench.json").read_text())
+    assert [(c["agents"], c["map"], c["backend"]) for c in report["cases"]] == [(0, 4, "qp"), (4, 4, "qp")]
+    for c in report["cases"]:
+        assert c["plans"] == 3 and sum(c["status"].values()) == 3 and c["median_ms"] > 0
+    assert len(report["sweep"]["qp (random scenes)"]) == 7
+    assert (out / "threshold_sweep.png").stat().st_size > 1000
+    assert "threshold sweep" in capsys.readouterr().out
+
+
+def test_bench_filter_rejects_unknown_backend(tmp_path):
+    assert main(["bench", "filter", "--backends", "cvx", "--out", str(tmp_path)]) == 2
+
+
+@pytest.mark.slow
+@pytest.mark.real_data
+def test_real_keyframes_load():
+    if not REAL.is_dir():
+        pytest.skip(f"real nuScenes scenes not found at {REAL} (../shared/data is outside the repository)")
+    from vad.commands.bench_filter import _real_inputs
+
+    from safety.validate import validate_input
+
+    inputs = _real_inputs(REAL)
+    assert len(inputs) > 100
+    assert all(validate_input(i) is None for i in inputs)
