@@ -27,19 +27,21 @@ def plot_collision_bars(path: str | os.PathLike, summaries: dict[str, dict[str, 
     fig, ax = plt.subplots(figsize=(max(6.0, 1.6 * len(labels) + 2.0), 4.5))
     x = np.arange(len(labels))
     cmap = plt.get_cmap("tab20c")
-    k = 0
+    k, top = 0, 0.0
     for s, (prefix, name) in enumerate(SERIES):
         for h, t in enumerate(HORIZONS):
             vals = [summaries[lab].get(f"{prefix}_{conv}_{t}s") for lab in labels]
             pos = x - 0.4 + width * (k + 0.5)
             heights = [100.0 * v if v is not None else 0.0 for v in vals]
             ax.bar(pos, heights, width, color=cmap(4 * s + h), label=f"{name}, {t} s")
-            for p, v in zip(pos, vals, strict=False):
-                if v is None:
-                    ax.text(p, 0.0, "n/a", ha="center", va="bottom", fontsize=6, rotation=90)
+            for p, v, hgt in zip(pos, vals, heights, strict=True):
+                text = "n/a" if v is None else f"{hgt:.1f}"
+                ax.text(p, hgt, text, ha="center", va="bottom", fontsize=6, rotation=90)
+            top = max([top, *heights])
             k += 1
     ax.set_xticks(x)
     ax.set_xticklabels(labels, rotation=15, ha="right", fontsize=8)
+    ax.set_ylim(0.0, max(1.0, 1.25 * top))
     ax.set_ylabel("collision rate [%]")
     conv_name = "ST-P3 / VAD (mean over steps up to t)" if conv == "stp3" else "UniAD (at t)"
     ax.set_title(f"Collision rate by plan source, {conv_name}", fontsize=10)

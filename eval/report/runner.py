@@ -65,12 +65,16 @@ def build_sources(preds_specs: list[SourceSpec], filtered_specs: list[SourceSpec
         label = "learned" if i == 0 and spec.label is None else f"learned ({variant})"
         preds.append(read_predictions(spec, label))
     filt = [read_filtered(s) for s in filtered_specs]
+    for spec in filtered_specs:
+        if spec.variant is not None and spec.variant not in variants:
+            raise SourceError(f"{spec.path}: variant {spec.variant!r} after '@' is no predictions label; "
+                              f"valid: {variants}")
     labels = unique_labels([p.label for p in preds] + [f.label for f in filt] + [EXPERT_LABEL])
     sources = []
     for p, variant, lab in zip(preds, variants, labels, strict=False):
         sources.append(PlanSource(lab, KIND_LEARNED, variant, preds=dataclasses.replace(p, label=lab)))
-    for f, lab in zip(filt, labels[len(preds):], strict=False):
-        raw = raw_variant(f, preds)
+    for f, spec, lab in zip(filt, filtered_specs, labels[len(preds):], strict=False):
+        raw = preds[variants.index(spec.variant)] if spec.variant is not None else raw_variant(f, preds)
         sources.append(PlanSource(lab, KIND_FILTERED, variants[preds.index(raw)], preds=raw,
                                   filtered=dataclasses.replace(f, label=lab)))
     sources.append(PlanSource(labels[-1], KIND_EXPERT, ""))

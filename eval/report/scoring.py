@@ -47,18 +47,19 @@ def hazards_of(record: SceneRecord) -> list[str]:
 
 
 def raw_variant(filtered: FilteredSource, preds: list[PredictionsSource]) -> PredictionsSource:
-    """The predictions file whose plans a filtered file started from.
+    """The predictions file whose plans a filtered file started from, when the command line did not say.
 
-    An `unchanged` line returns the raw plan bit for bit; the file whose plans match the most such lines
-    wins, the first (main) one when none match (or none is unchanged).
+    An `unchanged` line returns its raw plan bit for bit: the file whose plans match the most such lines
+    wins; the first (main) file when none match. (Nearness of the changed plans is no guide: the filter
+    pulls plans of every variant toward the same feasible set.)
     """
     best, best_hits = preds[0], 0
     for p in preds:
-        hits = 0
-        for tok, fp in filtered.plans.items():
-            raw = p.plans.get(tok)
-            if raw is not None and fp.status == "unchanged" and fp.trajectory.shape[0] == len(raw):
-                hits += int(np.allclose(fp.trajectory[:, :2], raw, atol=1e-6))
+        hits = sum(
+            int(np.array_equal(fp.trajectory[:, :2], p.plans[tok]))
+            for tok, fp in filtered.plans.items()
+            if fp.status == "unchanged" and tok in p.plans and fp.trajectory.shape[0] == len(p.plans[tok])
+        )
         if hits > best_hits:
             best, best_hits = p, hits
     return best

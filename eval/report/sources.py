@@ -1,6 +1,8 @@
 """Plan sources of a report: predictions files (learned plans) and filtered-plans files, read and validated.
 
-A source is given on the command line as `[LABEL=]FILE`. Default labels: "learned" for the first
+A source is given on the command line as `[LABEL=]FILE`; a filtered file may add `@VARIANT`, the label of
+the predictions file whose plans it filtered (`[LABEL=]FILE@VARIANT`; by default the one its unchanged
+lines match, else the main one). Default labels: "learned" for the first
 predictions file ("learned (<file stem>)" for the others), "filtered (<backend>)" for a filtered file, from
 its lines' `backend` field. Every reader error names the file, the line and the field.
 """
@@ -25,16 +27,23 @@ class SourceError(ValueError):
 class SourceSpec:
     path: Path
     label: str | None = None  # None: the default label
+    variant: str | None = None  # filtered files: the predictions label (variant) of their raw plans
 
 
 def parse_spec(text: str) -> SourceSpec:
-    """`LABEL=FILE` or `FILE`; a `=` inside the file's own name is kept when the whole text is a file."""
+    """`[LABEL=]FILE[@VARIANT]`; `=` or `@` inside the file's own name are kept when the text is a file."""
+    if Path(text).exists():
+        return SourceSpec(Path(text))
+    variant = None
+    head, at, tail = text.rpartition("@")
+    if at and tail and "/" not in tail and "=" not in tail:
+        text, variant = head, tail.strip()
     if "=" in text and not Path(text).exists():
         label, _, path = text.partition("=")
         if not label.strip() or not path:
-            raise SourceError(f"{text!r}: expected LABEL=FILE or FILE")
-        return SourceSpec(Path(path), label.strip())
-    return SourceSpec(Path(text))
+            raise SourceError(f"{text!r}: expected [LABEL=]FILE[@VARIANT]")
+        return SourceSpec(Path(path), label.strip(), variant)
+    return SourceSpec(Path(text), None, variant)
 
 
 @dataclass(frozen=True, eq=False)

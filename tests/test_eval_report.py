@@ -1,0 +1,239 @@
+"""`vad eval` end to end on a tiny synthetic world: fake but valid predictions (GT plan + noise), plans run through
+the real safety filter, oracle scenes; the report has every row, finite numbers or explained "n/a", the expert
+row scores L2 = 0, the CSV has one line per sample x source, and the plots are written."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("vad.synth.generate", reason="the synthetic world (vad.synth.generate) is not available")
+
+from eval.config import EvalConfig  # noqa: E402
+from eval.oracle import hold_last_valid, oracle_agents, oracle_map, write_oracle_scenes  # noqa: E402
+from eval.report import SourceError, SourceSpec, parse_spec, run_eval  # noqa: E402
+from eval.report.table import main_columns  # noqa: E402
+
+pytestmark = pytest.mark.slow
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _all_tokens(store):
+    return [t for s in store.manifest.splits for t in store.tokens(s)]
+
+
+def write_fake_preds(store, path, noise: float, seed: int) -> None:
+    """A predictions file built from the records: the GT ego path + growing noise, GT agents and map as perception."""
+    rng = np.random.default_rng(seed)
+    with open(path, "w") as f:
+        for tok in _all_tokens(store):
+            r = store.load(tok)
+            gt = hold_last_valid(r.ego_future, r.ego_future_mask, np.zeros(2))
+            plan = gt + rng.normal(0.0, noise, gt.shape) * np.linspace(1 / 6, 1.0, 6)[:, None]
+            agents = oracle_agents(r)
+            for a in agents:
+                a["score"] = 0.9
+            polylines = oracle_map(r)
+            for m in polylines:
+                m["score"] = 0.8
+            line = {"token": tok, "scene_token": r.scene_token, "dt": 0.5, "command": int(r.command),
+                    "ego": {"speed": float(r.ego_status[0]), "accel": 0.0, "yaw_rate": 0.0},
+                    "plan": plan.tolist(), "agents": agents, "map": polylines}
+            f.write(json.dumps(line) + "\n")
+
+
+def run_filter(scenes_path, out_path, backend: str = "qp") -> None:
+    from safety import FilterConfig, SafetyFilter
+    from safety.scene_io import read_scenes, result_to_json, write_jsonl
+
+    filt = SafetyFilter(FilterConfig(backend=backend))
+    write_jsonl(out_path, (result_to_json(filt.filter(line.scene)) for line in read_scenes(scenes_path)))
+
+
+@pytest.fixture(scope="module")
+def world(tmp_path_factory):
+    import torch
+
+    from vad.data.convert import convert_dataset
+    from vad.data.manifest import RecordStore
+    from vad.synth.config import SynthConfig
+    from vad.synth.generate import generate_dataset
+
+    torch.set_num_threads(1)
+    base = tmp_path_factory.mktemp("eval")
+    cfg = dataclasses.replace(SynthConfig(), scenes=2, scene_seconds=5.0, image_size=(160, 96), seed=5)
+    summary = generate_dataset(base / "world", cfg, progress=False)
+    convert_dataset(base / "world", summary.version, base / "records", progress=False)
+    store = RecordStore(base / "records")
+    write_fake_preds(store, base / "preds.jsonl", noise=1.5, seed=0)
+    write_fake_preds(store, base / "preds_variant.jsonl", noise=3.0, seed=1)
+    run_filter(base / "preds.jsonl", base / "filtered_qp.jsonl")
+    run_filter(base / "preds_variant.jsonl", base / "filtered_variant.jsonl")
+    write_oracle_scenes(base / "preds.jsonl", base / "records", base / "oracle.jsonl")
+    run_filter(base / "oracle.jsonl", base / "oracle_qp.jsonl")
+    return base, store
+
+
+@pytest.fixture(scope="module")
+def report(world):
+    base, _ = world
+    preds = [SourceSpec(base / "preds.jsonl", "ego_status"), SourceSpec(base / "preds_variant.jsonl", "no_ego_status")]
+    filtered = [SourceSpec(base / "filtered_qp.jsonl"), parse_spec(f"variant + qp={base / 'filtered_variant.jsonl'}@no_ego_status"),
+                SourceSpec(base / "oracle_qp.jsonl", "oracle scene + filter (qp)")]
+    cfg = dataclasses.replace(EvalConfig(), num_plots=2)
+    return run_eval(preds, filtered, base / "records", base / "report", cfg, progress=False)
+
+
+LABELS = ["learned (ego_status)", "learned (no_ego_status)", "filtered (qp)", "variant + qp",
+          "oracle scene + filter (qp)", "expert (GT)"]
+
+
+def test_report_has_every_row_and_only_finite_or_explained_numbers(report):
+    planning = report.summary["planning"]
+    assert list(planning) == LABELS
+    for label, s in planning.items():
+        assert s["n_counted"] > 0, label
+        for col in main_columns("stp3") + main_columns("uniad"):
+            for key in col.keys:
+                v = s[key]
+                assert (v is None and s["na"][key]) or math.isfinite(v), (label, key, v)
+    for label in LABELS:
+        assert f"| {label} |" in report.markdown
+    assert "nan" not in report.markdown.lower().replace("nanmean", "")
+    assert "n/a[" in report.markdown and "not filtered" in report.markdown  # learned rows: no filter numbers
+    for label in ("filtered (qp)", "variant + qp", "oracle scene + filter (qp)"):
+        s = planning[label]
+        assert 0.0 <= s["intervention_rate"] <= 1.0 and s["latency_median_ms"] > 0.0
+        assert s["latency_p99_ms"] >= s["latency_median_ms"]
+    assert report.main_table in report.markdown
+    summary = json.loads((report.out_dir / "summary.json").read_text())  # strict JSON: no NaN
+    assert list(summary["planning"]) == LABELS
+
+
+def test_expert_row_scores_zero_and_filtered_rows_deviate_as_their_files_say(report, world):
+    base, _ = world
+    expert = report.summary["planning"]["expert (GT)"]
+    for t in (1, 2, 3):
+        assert expert[f"l2_stp3_{t}s"] == 0.0 and expert[f"l2_uniad_{t}s"] == 0.0
+        assert expert[f"col_occ_stp3_{t}s"] == 0.0
+    learned = report.summary["planning"]["learned (ego_status)"]
+    assert learned["l2_stp3_3s"] > 0.1  # the noise shows
+    assert report.summary["planning"]["learned (no_ego_status)"]["l2_stp3_3s"] > learned["l2_stp3_3s"]
+    # deviation of the QP file, recomputed from the files
+    raw = {json.loads(x)["token"]: np.array(json.loads(x)["plan"]) for x in open(base / "preds.jsonl")}
+    devs = [np.linalg.norm(np.array(d["trajectory"])[:, :2] - raw[d["token"]], axis=1).mean()
+            for d in map(json.loads, open(base / "filtered_qp.jsonl"))]
+    assert report.summary["planning"]["filtered (qp)"]["deviation_mean_m"] == pytest.approx(np.mean(devs), abs=1e-9)
+    assert report.summary["planning"]["learned (ego_status)"]["na"]["deviation_mean_m"] == "not filtered"
+
+
+def test_filtered_files_are_attributed_to_the_variant_they_filtered(report):
+    src = report.summary["sources"]
+    assert src["filtered (qp)"]["variant"] == "ego_status"
+    assert src["variant + qp"]["variant"] == "no_ego_status"
+    assert src["filtered (qp)"]["backend"] == "qp"
+    by_variant = report.summary["by_variant"]
+    assert set(by_variant["no_ego_status"]) == {"learned (no_ego_status)", "variant + qp"}
+
+
+def test_csv_has_one_row_per_sample_and_source(report, world):
+    _, store = world
+    with open(report.out_dir / "rows.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    tokens = _all_tokens(store)
+    assert len(rows) == len(tokens) * len(LABELS)
+    assert {(r["token"], r["source"]) for r in rows} == {(t, lab) for t in tokens for lab in LABELS}
+    hazards = {r["hazards"] for r in rows}
+    assert hazards and "none" not in hazards  # every synthetic scene has a hazard
+    for r in rows:
+        if r["source"] == "expert (GT)" and r["l2_stp3_3s"]:
+            assert float(r["l2_stp3_3s"]) == 0.0
+        if r["kind"] == "filtered":
+            assert r["status"] in {"unchanged", "solved", "relaxed", "fallback", "invalid_input"}
+            assert float(r["solve_ms"]) >= 0.0
+    assert set(report.summary["by_hazard"]) == {h for x in hazards for h in x.split(";")}
+    assert set(report.summary["by_command"]) <= {"straight", "turning"}
+
+
+def test_plots_are_written(report):
+    names = sorted(p.name for p in report.plots)
+    assert "collision_rates.png" in names and sum(n.startswith("sample_") for n in names) == 2
+    for p in report.plots:
+        assert p.read_bytes()[:8] == PNG_MAGIC and p.stat().st_size > 10_000
+        assert f"]({p.relative_to(report.out_dir).as_posix()})" in report.markdown
+
+
+def test_perception_summary_from_gt_perception_is_perfect_and_detection_explained(report):
+    per = report.summary["perception"]["learned (ego_status)"]
+    assert per["map_map"] == pytest.approx(1.0)
+    assert per["motion_minade_car"] == pytest.approx(0.0, abs=1e-3)
+    assert per["det_map"] is None and "v1.0-synth" in per["na"]["det_map"]
+
+
+def test_oracle_scenes_hold_the_gt_scene_and_the_learned_plan(world):
+    from safety.scene_io import read_scenes
+
+    base, store = world
+    preds = [json.loads(x) for x in open(base / "preds.jsonl")]
+    lines = [json.loads(x) for x in open(base / "oracle.jsonl")]
+    assert [x["token"] for x in lines] == [p["token"] for p in preds]
+    for p, o in zip(preds, lines, strict=True):
+        r = store.load(o["token"])
+        assert o["plan"] == p["plan"] and o["ego"] == p["ego"]
+        assert len(o["agents"]) == len(r.boxes) and len(o["map"]) == len(r.map_labels)
+        for i, a in enumerate(o["agents"]):
+            assert a["score"] == 1.0 and len(a["modes"]) == 1 and a["modes"][0]["prob"] == 1.0
+            traj = np.array(a["modes"][0]["traj"])
+            m = r.agent_future_mask[i]
+            np.testing.assert_allclose(traj[m], r.agent_future[i][m], atol=1e-4)
+            if m.any() and not m.all():  # held at the last annotated position
+                last = np.flatnonzero(m)[-1]
+                np.testing.assert_allclose(traj[last:], np.repeat(traj[last:last + 1], 6 - last, 0), atol=0)
+    assert all(line.scene is not None for line in read_scenes(base / "oracle.jsonl"))  # valid scene format
+
+
+def test_hold_last_valid():
+    fut = np.array([[1.0, 0.0], [2.0, 0.0], [9.0, 9.0], [np.nan, np.nan]])
+    mask = np.array([True, True, False, True])
+    np.testing.assert_array_equal(hold_last_valid(fut, mask, np.zeros(2)), [[1, 0], [2, 0], [2, 0], [2, 0]])
+    np.testing.assert_array_equal(hold_last_valid(fut, np.zeros(4, bool), np.array([5.0, 1.0])), [[5, 1]] * 4)
+
+
+def test_cli_prints_the_table_and_names_bad_files(world, tmp_path, capsys):
+    from vad.cli import main
+
+    base, _ = world
+    rc = main(["eval", "--preds", str(base / "preds.jsonl"), "--filtered", str(base / "filtered_qp.jsonl"),
+               "--data", str(base / "records"), "--out", str(tmp_path / "r"), "--no-plots", "--quiet"])
+    out = capsys.readouterr().out
+    assert rc == 0 and "| learned |" in out and "| filtered (qp) |" in out and "| expert (GT) |" in out
+    bad = tmp_path / "bad.jsonl"
+    bad.write_text('{"token": "x", "plan": [[0, 0]], "ego": {"speed": 1.0}}\n')
+    rc = main(["eval", "--preds", str(bad), "--data", str(base / "records"), "--out", str(tmp_path / "r2")])
+    err = capsys.readouterr().err
+    assert rc == 1 and f"{bad}:1" in err and "command" in err
+
+
+def test_parse_spec_and_reader_errors(tmp_path):
+    from eval.report.sources import read_filtered, read_predictions
+
+    spec = parse_spec("no_ego=/a/b.jsonl")
+    assert spec.label == "no_ego" and str(spec.path) == "/a/b.jsonl" and spec.variant is None
+    spec = parse_spec("filtered (qp)=/a/b.jsonl@no_ego")
+    assert (spec.label, str(spec.path), spec.variant) == ("filtered (qp)", "/a/b.jsonl", "no_ego")
+    assert parse_spec("/a/b.jsonl").label is None
+    odd = tmp_path / "a=b.jsonl"
+    odd.write_text("")
+    assert parse_spec(str(odd)).label is None  # an existing file name with "=" stays a file
+    with pytest.raises(SourceError, match="no such file"):
+        read_predictions(SourceSpec(tmp_path / "missing.jsonl"), "learned")
+    bad = tmp_path / "f.jsonl"
+    bad.write_text('{"token": "t", "backend": "qp", "status": "solved", "intervened": true, "solve_ms": -1,'
+                   ' "trajectory": [[0, 0, 0, 0]]}\n')
+    with pytest.raises(SourceError, match=r"f\.jsonl:1: field 'solve_ms'"):
+        read_filtered(SourceSpec(bad))
