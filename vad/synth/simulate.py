@@ -3,10 +3,12 @@
 Each vehicle follows its route `Path` at arc length s with a lateral offset d(t) (a lane change blends d with
 a half cosine). Its acceleration is the Intelligent Driver Model against the nearest obstacle in its corridor
 ahead: any agent whose footprint (now, or where it will be in `PREVIEW_S` along its own route) overlaps the
-corridor, the end of its route, and the entry of a junction connector it has not reserved. Reservations are
-first come, first served over geometrically conflicting connectors, so crossing traffic never meets inside a
-junction. Pedestrians walk their polyline once their trigger fires (a time, the ego coming close, or a gap in
-the traffic). The result is every agent's pose and speed at every step.
+corridor, the end of its route, and the stop line of a junction connector it has not reserved. Reservations
+are first come, first served over geometrically conflicting connectors (a vehicle that asked earlier for a
+conflicting connector goes first; the ego, on the priority road, before all), so crossing traffic never meets
+inside a junction; two stopped vehicles blocking each other are resolved by priority. Pedestrians walk their
+polyline once their trigger fires (a time, the ego coming close, or a gap in the traffic), pausing rather
+than walking into a vehicle. The result is every agent's pose and speed at every step.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ SIM_DT = 0.1  # [s]
 PREVIEW_S = 1.0  # [s] how far ahead other agents' own motion is anticipated
 MARGIN = 0.25  # [m] lateral safety margin of the corridor
 MIN_GAP = 2.0  # [m] IDM standstill distance
+STOP_LINE = 6.5  # [m] vehicles wait for a junction this far before its connector (behind the zebra crossing)
 A_LAT = 2.0  # [m/s^2] lateral acceleration used to slow down for curves
 
 
@@ -64,7 +67,10 @@ class Simulator:
         self.vehicles = [i for i, a in enumerate(agents) if a.kind == "vehicle"]
         self.vlimit = {i: _speed_limit(agents[i]) for i in self.vehicles}
         self.held: dict[int, str] = {}  # vehicle -> connector it has reserved
+        self.waiting: dict[int, tuple[str, float]] = {}  # vehicle -> (connector, time of its first request)
+        self._crossings: dict[int, np.ndarray] = {}
         self.events: dict[str, float] = {}
+        self.leader = np.full(n, -1)  # the agent limiting each vehicle at the last step (-1: none / a wall)
         self.ego = next((i for i, a in enumerate(agents) if a.ego), None)
         self.half_l = np.array([a.size[0] for a in agents]) / 2
         self.half_w = np.array([a.size[1] for a in agents]) / 2
@@ -99,13 +105,15 @@ class Simulator:
         return c
 
     # --- perception of a vehicle's corridor ---------------------------------------------------------------
-    def _scan(self, i, cen, yaw, speed, s_from, s_to, d_lo, d_hi):
+    def _scan(self, i, cen, yaw, speed, s_from, s_to, d_lo, d_hi, ignore: int = -1):
         """Gaps [m] (front bumper to obstacle) and along-path speeds of agents overlapping the corridor."""
         a = self.agents[i]
         me = cen[i]
         reach = (s_to - s_from) + 15.0
         near = np.abs(cen - me).max(axis=1) < reach
         near[i] = False
+        if ignore >= 0:
+            near[ignore] = False
         others = np.flatnonzero(near)
         if len(others) == 0:
             empty = np.zeros(0)
@@ -148,7 +156,7 @@ class Simulator:
             self.v[i] = max(0.0, self.v[i] + acc[i] * SIM_DT)
             self.s[i] = min(self.s[i] + self.v[i] * SIM_DT, self.agents[i].path.length)
         for i, a in enumerate(self.agents):
-            if a.kind == "pedestrian" and self.walking[i]:
+            if a.kind == "pedestrian" and self.walking[i] and not self._ped_blocked(i, cen, pose[:, 2], speed):
                 self.s[i] = min(self.s[i] + self.v[i] * SIM_DT, a.path.length)
                 if self.s[i] >= a.path.length:
                     self.v[i] = 0.0
@@ -164,15 +172,17 @@ class Simulator:
         if lc is not None and lc.started is not None:
             d_lo, d_hi = min(d_now, lc.d_to), max(d_now, lc.d_to)
         look = 25.0 + 4.0 * v
-        gaps, leads, static_lead = [p.length - front], [0.0], False
+        gaps, leads, whom, static_lead = [p.length - front], [0.0], [-1], False
+        ignore = self._deadlock_partner(i)
         for c, y in ((cen, pose[:, 2]), (cen_pre, pose_pre[:, 2])):
-            idx, gap, v_al, _ = self._scan(i, c, y, speed, s_i - 1.0, s_i + look, d_lo, d_hi)
+            idx, gap, v_al, _ = self._scan(i, c, y, speed, s_i - 1.0, s_i + look, d_lo, d_hi, ignore)
             ahead = gap > -a.size[0]
             if np.any(ahead):
                 k = int(np.argmin(np.where(ahead, gap, np.inf)))
                 gaps.append(float(gap[k]))
                 leads.append(float(v_al[k]))
                 j = int(idx[k])
+                whom.append(j)
                 if self.agents[j].kind in ("static", "vehicle") and speed[j] < 0.3 and (
                     self.agents[j].kind == "static" or self.agents[j].brake is None
                 ):
@@ -184,14 +194,21 @@ class Simulator:
             del self.held[i]
             held = None
         if nxt is not None and held is None:
-            dist = nxt[1] - front
+            dist = nxt[1] - STOP_LINE - front
             if dist < v * v / (2.0 * 2.0) + 12.0:
+                conflicts = self.conflicts.get(nxt[0], set())
+                # the ego drives on the priority road: it goes before every vehicle still waiting
+                since = self.waiting.setdefault(i, (nxt[0], -1.0 if a.ego else t))[1]
                 taken = {c for j, c in self.held.items() if j != i}
-                if not (taken & self.conflicts.get(nxt[0], set())):
+                # first come, first served: conflicting requests made earlier go first
+                earlier = any(c in conflicts and (ts, j) < (since, i) for j, (c, ts) in self.waiting.items() if j != i)
+                if not (taken & conflicts) and not earlier:
                     self.held[i] = nxt[0]
+                    del self.waiting[i]
                 else:
                     gaps.append(dist - 0.5)
                     leads.append(0.0)
+                    whom.append(-1)
         # lane changes
         if lc is not None and lc.started is None and t >= lc.earliest and (not lc.when_blocked or static_lead):
             if lc.forced or self._lane_free(i, cen, pose[:, 2], speed, lc.d_to):
@@ -199,6 +216,7 @@ class Simulator:
                 self.events[f"lane_change/{i}"] = t
         # IDM against the nearest obstacle
         k = int(np.argmin(gaps))
+        self.leader[i] = whom[k]
         gap, v_lead = max(gaps[k], 0.05), leads[k]
         v0 = max(float(np.interp(s_i, p.s, self.vlimit[i])), 0.5)
         s_star = MIN_GAP + v * a.headway + v * (v - v_lead) / (2.0 * math.sqrt(a.a_max * a.b_comf))
@@ -207,6 +225,31 @@ class Simulator:
             acc = min(acc, -a.brake.decel)
             self.events.setdefault(f"brake/{i}", t)
         return float(np.clip(acc, -a.b_max, a.a_max))
+
+    def _crossing(self, i: int) -> np.ndarray:
+        """(K, 2) samples of the first straight stretch of pedestrian i's walk (kerb to kerb)."""
+        if i not in self._crossings:
+            p = self.agents[i].path
+            turned = np.flatnonzero(np.abs(p.heading - p.heading[0]) > 0.3)
+            self._crossings[i] = p.xy[: turned[0] if len(turned) else len(p.xy)]
+        return self._crossings[i]
+
+    def _ped_blocked(self, i: int, cen, yaw, speed) -> bool:
+        """A walking pedestrian pauses rather than step into a vehicle standing across its way."""
+        s_i = self.s[i]
+        idx, gap, _, _ = self._scan(i, cen, yaw, speed, s_i - 0.5, s_i + 3.0, 0.0, 0.0)
+        return bool(np.any((gap < 0.8) & (self.moves[idx] | (np.array([self.agents[j].kind for j in idx]) == "static"))))
+
+    def _deadlock_partner(self, i: int) -> int:
+        """The vehicle i may drive through: two stopped vehicles each waiting for the other (say two turning
+        cars whose corners overlap the other's corridor) would wait for ever, so the one with priority (the
+        lower index, never the ego) goes first and ignores the other. -1 where there is no such deadlock."""
+        j = int(self.leader[i])
+        if j < 0 or self.leader[j] != i or self.v[i] > 0.5 or self.v[j] > 0.5 or self.agents[j].kind != "vehicle":
+            return -1
+        if self.agents[i].ego:
+            return -1
+        return j if (self.agents[j].ego or i < j) else -1
 
     def _pedestrians(self, t, cen, speed) -> None:
         for i, a in enumerate(self.agents):
@@ -219,9 +262,14 @@ class Simulator:
                 go = self.s[e] + self.agents[e].front > a.trigger_s - (a.trigger_dist + v * v / (2.0 * 4.0))
             if go and a.wait_for_gap:
                 me = cen[i]
+                way = self._crossing(i)
                 for j in self.vehicles:
                     dist = float(np.linalg.norm(cen[j] - me))
                     if speed[j] > 0.5 and dist < 10.0 + 4.0 * speed[j]:
+                        go = False
+                        break
+                    # nor while a vehicle stands across the crossing
+                    if float(np.min(np.linalg.norm(way - cen[j], axis=1))) < self.half_l[j] + 1.0:
                         go = False
                         break
             if go:
