@@ -65,11 +65,11 @@ class FilterConfig:
     max_agent_tracks: int = 12  # capacity: agent tracks (agent x mode) in the problem, nearest first
     max_boundaries: int = 4  # capacity: boundary polylines per pose, nearest first
     max_dividers: int = 2  # capacity: dividers per step, nearest first
-    prefilter_distance: float = 6.0  # [m] beyond the thresholds: farther agents / map elements are dropped
+    prefilter_distance: float = 3.0  # [m] beyond the thresholds: farther agents / map elements are dropped
     trust_region: float = 1.0  # [m] per coordinate and round after the first (QP)
     trust_region_soft: float = 2.0  # [m] per coordinate in a minimum-violation round (QP)
-    resample_spacing: float = 0.25  # [m] map polylines resampled to this spacing for the solver
-    solver_buffer: float = 0.03  # [m] (and [rad]) added to every threshold inside the solver
+    resample_spacing: float = 0.5  # [m] map polylines resampled to this spacing for the solver
+    solver_buffer: float = 0.04  # [m] (and [rad]) added to every threshold inside the solver
     tolerance: float = 1e-3  # [m] / [rad] verifier tolerance on every limit
     osqp_eps: float = 1e-4
     osqp_max_iter: int = 400  # hard rounds; the soft (minimum-violation) problem gets 2.5x

@@ -4,7 +4,7 @@ Pre-filtering keeps the problem's active set small (a standard trick): agent tra
 within `prefilter_distance` of the inflated footprint along the raw plan, and map points farther than that
 from the footprint, are dropped before any linearisation. Map polylines are resampled to
 `resample_spacing`, so point distances overestimate the true polyline distance by at most
-spacing^2 / (8 * distance) (< 1 cm at 1 m for 0.25 m), which the solver buffer covers.
+spacing^2 / (8 * distance) (3 cm at 1 m for 0.5 m), which the solver buffer (4 cm) covers.
 """
 
 from __future__ import annotations
