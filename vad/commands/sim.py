@@ -1,0 +1,98 @@
+"""`vad sim`: closed-loop episodes in the synthetic world, with and without the safety filter.
+
+    vad sim --planner privileged --filter none,qp --episodes 4 --seed 0 --out runs/sim
+
+Each (planner, filter) pair drives the same seeded episodes (vad.sim.episode). Writes OUT/summary.json
+(per-episode metrics and means per pair), OUT/summary.md (the table), and an animated BEV GIF of the first
+episode of every pair (OUT/episode<i>_<planner>_<filter>.gif) unless --no-gif. The `[filter]` config
+section applies to the filter.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+MEAN_KEYS = ("driving_score", "route_completion", "infraction_penalty", "collisions", "offroad_share",
+             "red_line_infractions", "intervention_rate", "filter_ms_median")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--planner", default="privileged", help="comma-separated: privileged, constant_velocity")
+    p.add_argument("--filter", default="none,qp", help="comma-separated: none, qp, nlp")
+    p.add_argument("--episodes", type=int, default=4)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seconds", type=float, default=15.0, help="episode length [s]")
+    p.add_argument("--ckpt", default=None, help="a trained VAD checkpoint (not wired into the closed loop yet)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--no-gif", action="store_true", help="skip the animated BEV of the first episode")
+
+
+def _mean(values) -> float | None:
+    v = [float(x) for x in values if x is not None]
+    return sum(v) / len(v) if v else None
+
+
+def summary_table(groups: dict[str, list[dict]]) -> str:
+    head = "| planner + filter | episodes | " + " | ".join(MEAN_KEYS) + " |"
+    lines = [head, "|" + "---|" * (len(MEAN_KEYS) + 2)]
+    for label, eps in groups.items():
+        cells = []
+        for k in MEAN_KEYS:
+            m = _mean(e["metrics"][k] for e in eps)
+            cells.append("n/a" if m is None else f"{m:.3f}")
+        lines.append(f"| {label} | {len(eps)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from tqdm import tqdm
+
+    from eval.report.files import write_json, write_text
+    from vad.config import resolve_config
+    from vad.sim.episode import FILTERS, run_episode
+    from vad.sim.planners import PLANNERS
+
+    if args.ckpt:
+        print("error: --ckpt: the trained VAD is not wired into the closed loop yet; valid planners: "
+              f"{', '.join(PLANNERS)}", file=sys.stderr)
+        return 2
+    planners = [p.strip() for p in args.planner.split(",") if p.strip()]
+    filters = [f.strip() for f in args.filter.split(",") if f.strip()]
+    for p in planners:
+        if p not in PLANNERS:
+            print(f"error: --planner {p!r}; valid choices: {', '.join(PLANNERS)}", file=sys.stderr)
+            return 2
+    for f in filters:
+        if f not in FILTERS:
+            print(f"error: --filter {f!r}; valid choices: {', '.join(FILTERS)}", file=sys.stderr)
+            return 2
+    if args.episodes < 1 or args.seconds <= 0:
+        print("error: --episodes must be >= 1 and --seconds > 0", file=sys.stderr)
+        return 2
+    cfg = resolve_config(args.config, args.set)
+    out = Path(args.out)
+    groups: dict[str, list[dict]] = {}
+    gifs = []
+    jobs = [(p, f, i) for p in planners for f in filters for i in range(args.episodes)]
+    for p, f, i in tqdm(jobs, desc="vad sim", unit="episode"):
+        gif = i == 0 and not args.no_gif
+        r = run_episode(i, args.seed, p, f, args.seconds, filter_cfg=cfg.filter, keep_frames=gif)
+        groups.setdefault(f"{p} + {f}", []).append(
+            {"episode": r.episode, "seed": r.seed, "scene": r.scene, "metrics": r.metrics})
+        if gif:
+            from vad.sim.animation import frame_image, write_gif
+
+            images = [frame_image(r.world, fr, f"episode {i} {p} + filter {f}") for fr in r.frames]
+            gifs.append(str(write_gif(out / f"episode{i}_{p}_{f}.gif", images)))
+    means = {label: {k: _mean(e["metrics"][k] for e in eps) for k in MEAN_KEYS} for label, eps in groups.items()}
+    table = summary_table(groups)
+    write_json(out / "summary.json", {"seed": args.seed, "episodes": args.episodes, "seconds": args.seconds,
+                                      "means": means, "runs": groups, "gifs": gifs})
+    write_text(out / "summary.md", f"# vad sim: seed {args.seed}, {args.episodes} episodes of {args.seconds:g} s\n\n"
+               + table + "\n")
+    print(table)
+    print(f"wrote {out / 'summary.json'}, {out / 'summary.md'}" + (f", {', '.join(gifs)}" if gifs else ""))
+    return 0
