@@ -14,45 +14,15 @@ import pytest
 
 pytest.importorskip("vad.synth.generate", reason="the synthetic world (vad.synth.generate) is not available")
 
+from eval_fake_preds import all_tokens, run_filter, write_fake_preds  # noqa: E402
+
 from eval.config import EvalConfig  # noqa: E402
-from eval.oracle import hold_last_valid, oracle_agents, oracle_map, write_oracle_scenes  # noqa: E402
+from eval.oracle import hold_last_valid, write_oracle_scenes  # noqa: E402
 from eval.report import SourceError, SourceSpec, parse_spec, run_eval  # noqa: E402
 from eval.report.table import main_columns  # noqa: E402
 
 pytestmark = pytest.mark.slow
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
-
-
-def _all_tokens(store):
-    return [t for s in store.manifest.splits for t in store.tokens(s)]
-
-
-def write_fake_preds(store, path, noise: float, seed: int) -> None:
-    """A predictions file built from the records: the GT ego path + growing noise, GT agents and map as perception."""
-    rng = np.random.default_rng(seed)
-    with open(path, "w") as f:
-        for tok in _all_tokens(store):
-            r = store.load(tok)
-            gt = hold_last_valid(r.ego_future, r.ego_future_mask, np.zeros(2))
-            plan = gt + rng.normal(0.0, noise, gt.shape) * np.linspace(1 / 6, 1.0, 6)[:, None]
-            agents = oracle_agents(r)
-            for a in agents:
-                a["score"] = 0.9
-            polylines = oracle_map(r)
-            for m in polylines:
-                m["score"] = 0.8
-            line = {"token": tok, "scene_token": r.scene_token, "dt": 0.5, "command": int(r.command),
-                    "ego": {"speed": float(r.ego_status[0]), "accel": 0.0, "yaw_rate": 0.0},
-                    "plan": plan.tolist(), "agents": agents, "map": polylines}
-            f.write(json.dumps(line) + "\n")
-
-
-def run_filter(scenes_path, out_path, backend: str = "qp") -> None:
-    from safety import FilterConfig, SafetyFilter
-    from safety.scene_io import read_scenes, result_to_json, write_jsonl
-
-    filt = SafetyFilter(FilterConfig(backend=backend))
-    write_jsonl(out_path, (result_to_json(filt.filter(line.scene)) for line in read_scenes(scenes_path)))
 
 
 @pytest.fixture(scope="module")
@@ -89,7 +59,7 @@ def report(world):
     return run_eval(preds, filtered, base / "records", base / "report", cfg, progress=False)
 
 
-LABELS = ["learned (ego_status)", "learned (no_ego_status)", "filtered (qp)", "variant + qp",
+LABELS = ["ego_status", "no_ego_status", "filtered (qp)", "variant + qp",
           "oracle scene + filter (qp)", "expert (GT)"]
 
 
@@ -121,15 +91,15 @@ def test_expert_row_scores_zero_and_filtered_rows_deviate_as_their_files_say(rep
     for t in (1, 2, 3):
         assert expert[f"l2_stp3_{t}s"] == 0.0 and expert[f"l2_uniad_{t}s"] == 0.0
         assert expert[f"col_occ_stp3_{t}s"] == 0.0
-    learned = report.summary["planning"]["learned (ego_status)"]
+    learned = report.summary["planning"]["ego_status"]
     assert learned["l2_stp3_3s"] > 0.1  # the noise shows
-    assert report.summary["planning"]["learned (no_ego_status)"]["l2_stp3_3s"] > learned["l2_stp3_3s"]
+    assert report.summary["planning"]["no_ego_status"]["l2_stp3_3s"] > learned["l2_stp3_3s"]
     # deviation of the QP file, recomputed from the files
     raw = {json.loads(x)["token"]: np.array(json.loads(x)["plan"]) for x in open(base / "preds.jsonl")}
     devs = [np.linalg.norm(np.array(d["trajectory"])[:, :2] - raw[d["token"]], axis=1).mean()
             for d in map(json.loads, open(base / "filtered_qp.jsonl"))]
     assert report.summary["planning"]["filtered (qp)"]["deviation_mean_m"] == pytest.approx(np.mean(devs), abs=1e-9)
-    assert report.summary["planning"]["learned (ego_status)"]["na"]["deviation_mean_m"] == "not filtered"
+    assert report.summary["planning"]["ego_status"]["na"]["deviation_mean_m"] == "not filtered"
 
 
 def test_filtered_files_are_attributed_to_the_variant_they_filtered(report):
@@ -138,14 +108,14 @@ def test_filtered_files_are_attributed_to_the_variant_they_filtered(report):
     assert src["variant + qp"]["variant"] == "no_ego_status"
     assert src["filtered (qp)"]["backend"] == "qp"
     by_variant = report.summary["by_variant"]
-    assert set(by_variant["no_ego_status"]) == {"learned (no_ego_status)", "variant + qp"}
+    assert set(by_variant["no_ego_status"]) == {"no_ego_status", "variant + qp"}
 
 
 def test_csv_has_one_row_per_sample_and_source(report, world):
     _, store = world
     with open(report.out_dir / "rows.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    tokens = _all_tokens(store)
+    tokens = all_tokens(store)
     assert len(rows) == len(tokens) * len(LABELS)
     assert {(r["token"], r["source"]) for r in rows} == {(t, lab) for t in tokens for lab in LABELS}
     hazards = {r["hazards"] for r in rows}
@@ -169,7 +139,7 @@ def test_plots_are_written(report):
 
 
 def test_perception_summary_from_gt_perception_is_perfect_and_detection_explained(report):
-    per = report.summary["perception"]["learned (ego_status)"]
+    per = report.summary["perception"]["ego_status"]
     assert per["map_map"] == pytest.approx(1.0)
     assert per["motion_minade_car"] == pytest.approx(0.0, abs=1e-3)
     assert per["det_map"] is None and "v1.0-synth" in per["na"]["det_map"]

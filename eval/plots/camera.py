@@ -83,4 +83,5 @@ def draw_camera(ax, image: np.ndarray, ego_to_img: np.ndarray, plans: list[tuple
     ax.set_xticks([])
     ax.set_yticks([])
     ax.set_title(title, fontsize=9)
-    ax.legend(loc="lower right", fontsize=7)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="lower right", fontsize=7)

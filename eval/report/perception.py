@@ -100,6 +100,9 @@ def perception_summary(
     """{key: finite float or None, ..., "na": {key: why}} for one predictions file."""
     out: dict[str, Any] = {}
     na: dict[str, str] = {}
+    if all(not line.get("agents") and not line.get("map") for line in source.lines.values()):
+        why = "the predictions file holds no perception (no agents, no map: a planner only)"
+        return {**{k: None for k in PERCEPTION_KEYS}, "na": {k: why for k in PERCEPTION_KEYS}}
     if acc.problems:
         why = f"{len(acc.problems)} lines could not be scored, e.g. {acc.problems[0]}"
         out.update({k: None for k in PERCEPTION_KEYS})

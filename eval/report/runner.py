@@ -62,7 +62,7 @@ def build_sources(preds_specs: list[SourceSpec], filtered_specs: list[SourceSpec
     variants = _variant_names(preds_specs)
     preds = []
     for i, (spec, variant) in enumerate(zip(preds_specs, variants, strict=False)):
-        label = "learned" if i == 0 and spec.label is None else f"learned ({variant})"
+        label = spec.label or ("learned" if i == 0 else f"learned ({variant})")
         preds.append(read_predictions(spec, label))
     filt = [read_filtered(s) for s in filtered_specs]
     for spec in filtered_specs:

@@ -2,8 +2,8 @@
 
 A source is given on the command line as `[LABEL=]FILE`; a filtered file may add `@VARIANT`, the label of
 the predictions file whose plans it filtered (`[LABEL=]FILE@VARIANT`; by default the one its unchanged
-lines match, else the main one). Default labels: "learned" for the first
-predictions file ("learned (<file stem>)" for the others), "filtered (<backend>)" for a filtered file, from
+lines match, else the main one). A given label names the row as it is; default labels: "learned" for
+the first predictions file ("learned (<file stem>)" for the others), "filtered (<backend>)" for a filtered file, from
 its lines' `backend` field. Every reader error names the file, the line and the field.
 """
 
