@@ -72,7 +72,7 @@ class FilterConfig:
     solver_buffer: float = 0.04  # [m] (and [rad]) added to every threshold inside the solver
     tolerance: float = 1e-3  # [m] / [rad] verifier tolerance on every limit
     osqp_eps: float = 1e-4
-    osqp_max_iter: int = 400  # hard rounds; the soft (minimum-violation) problem gets 2.5x
+    osqp_max_iter: int = 150  # hard rounds (unsolved = go soft); the soft (minimum-violation) problem gets 5x
     nlp_max_iter: int = 200
 
     # --- fallback ------------------------------------------------------------------------------------

@@ -74,7 +74,7 @@ class PathProblem:
         self.solver = osqp.OSQP()
         self.solver.setup(P, np.zeros(T + ns), A, np.full(m + ns, -np.inf), np.full(m + ns, np.inf),
                           eps_abs=1e-4 if not soft else 1e-3, eps_rel=1e-4 if not soft else 1e-3,
-                          max_iter=cfg.osqp_max_iter if not soft else int(2.5 * cfg.osqp_max_iter),
+                          max_iter=cfg.osqp_max_iter if not soft else int(5 * cfg.osqp_max_iter),
                           polishing=False, verbose=False, warm_starting=True, eps_prim_inf=1e-4)
 
     def solve(self, s_raw, A_s, l_s, center, radius):
