@@ -64,3 +64,22 @@ def test_a_filtered_file_missing_samples_is_a_warning_not_a_silent_gap(tiny_repo
     assert sum(r["source"] == "filtered (qp)" for r in out.rows) == 3
     assert out.summary["perception"]["learned"]["na"]["det_map"] == "skipped (--no-detection)"
     assert "## Warnings" in out.markdown
+
+
+def test_an_invalid_input_line_keeps_its_row_with_a_note_and_leaves_the_means(tiny_report, tmp_path):
+    import json
+
+    rep, store = tiny_report
+    base = rep.out_dir.parent
+    lines = [json.loads(x) for x in (base / "filtered.jsonl").read_text().splitlines()]
+    bad_token = lines[0]["token"]
+    lines[0].update(status="invalid_input", trajectory=[], intervened=False, message="plan: not numeric")
+    path = tmp_path / "with_invalid.jsonl"
+    path.write_text("".join(json.dumps(x) + "\n" for x in lines))
+    out = run_eval([SourceSpec(base / "preds.jsonl")], [SourceSpec(path)], base / "records", tmp_path / "r",
+                   EvalConfig(), plots=False, detection=False, progress=False)
+    row = next(r for r in out.rows if r["source"] == "filtered (qp)" and r["token"] == bad_token)
+    assert "invalid input" in row["note"] and "not scored" in row["note"] and "l2_stp3_3s" not in row
+    s = out.summary["planning"]["filtered (qp)"]
+    assert s["n"] == len(all_tokens(store)) and s["status_counts"]["invalid_input"] == 1
+    assert s["l2_stp3_1s"] is not None and s["deviation_mean_m"] is not None
