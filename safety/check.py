@@ -104,7 +104,7 @@ def _footprints(pos, yaw, ego) -> tuple[np.ndarray, np.ndarray]:
 
 def _map_lines(inp, label: int, cfg) -> list:
     return [shapely.LineString(np.asarray(p, np.float64)) for p, lab, s in
-            zip(inp.map_points, inp.map_labels, inp.map_scores) if lab == label and s >= cfg.map_score_threshold]
+            zip(inp.map_points, inp.map_labels, inp.map_scores, strict=True) if lab == label and s >= cfg.map_score_threshold]
 
 
 def _near(lines: list, bbox: np.ndarray, dist: float) -> np.ndarray:

@@ -82,15 +82,15 @@ class PathProblem:
         q = -2.0 * self.H @ s_raw
         A_all = np.vstack([A_s, np.eye(T)])
         r = min(radius, INF)
-        l = np.concatenate([np.maximum(l_s, -INF), center - r])
+        lo = np.concatenate([np.maximum(l_s, -INF), center - r])
         u = np.concatenate([np.full(self.m_lin, np.inf), center + r])
         Ax = A_all.T.reshape(-1)
         if self.soft:
             q = np.concatenate([q, self.price])
-            l = np.concatenate([l, np.zeros(self.ns)])
+            lo = np.concatenate([lo, np.zeros(self.ns)])
             u = np.concatenate([u, np.full(self.ns, np.inf)])
             Ax = np.concatenate([Ax, np.ones(2 * self.ns)])
-        self.solver.update(q=q, l=l, u=u, Ax=Ax)
+        self.solver.update(q=q, l=lo, u=u, Ax=Ax)
         return self.solver.solve(raise_error=False)
 
 
@@ -107,12 +107,12 @@ def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_
     for it in range(rounds):
         z, tan = _at(pts, s_path, s)
         rows = linearize(prep, z, cfg, layout)
-        A_z, l = rows_fn(prep, z, rows, layout, cfg)
+        A_z, lo = rows_fn(prep, z, rows, layout, cfg)
         G = np.zeros((2 * T, T))
         for t in range(T):
             G[2 * t:2 * t + 2, t] = tan[t]
         A_s = A_z @ G
-        l_s = l - A_z @ (z.reshape(-1) - G @ s)
+        l_s = lo - A_z @ (z.reshape(-1) - G @ s)
         radius = np.inf if it == 0 else 2.0
         res = None
         for soft in (False, True):

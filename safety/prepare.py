@@ -65,7 +65,7 @@ def _map_points(inp: FilterInput, label: int, cfg, centres: np.ndarray, reach: f
                 ego_box: tuple[float, float], threshold: float) -> MapPoints:
     pts, tans, nrms, elem, h0 = [], [], [], [], []
     e = 0
-    for p, lab, s in zip(inp.map_points, inp.map_labels, inp.map_scores):
+    for p, lab, s in zip(inp.map_points, inp.map_labels, inp.map_scores, strict=True):
         if lab != label or s < cfg.map_score_threshold:
             continue
         q, t = _resample(np.asarray(p, np.float64), cfg.resample_spacing)

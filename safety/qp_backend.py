@@ -126,16 +126,16 @@ class _Problem:
         A_all = np.vstack([A_z, np.eye(self.nz)])
         r = min(radius, INF)
         c = np.zeros(self.nz) if center is None else center.reshape(-1)
-        l = np.concatenate([np.maximum(l_rows, -INF), c - r])
+        lo = np.concatenate([np.maximum(l_rows, -INF), c - r])
         u = np.concatenate([np.full(self.m_lin, np.inf), c + r])
         Ax = A_all.T.reshape(-1)  # CSC order: column by column
         if self.soft:
             ns = self.n_safe
             q = np.concatenate([q, self.slack_price])
-            l = np.concatenate([l, np.zeros(ns)])
+            lo = np.concatenate([lo, np.zeros(ns)])
             u = np.concatenate([u, np.full(ns, np.inf)])
             Ax = np.concatenate([Ax, np.ones(2 * ns)])
-        self.solver.update(q=q, l=l, u=u, Ax=Ax)
+        self.solver.update(q=q, l=lo, u=u, Ax=Ax)
         return self.solver.solve(raise_error=False)
 
 

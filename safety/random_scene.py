@@ -1,7 +1,7 @@
 """Random scenes for the property test and the benchmark: a road, agents around it, a raw plan along it.
 
 `random_scene(rng, n_agents, n_map)` draws a gently curving plan at a random speed, boundaries on both
-sides (sometimes close), dividers, and agents moving at random; about half of the scenes need the filter.
+sides (sometimes close), dividers, and agents moving at random, a fraction of them close to the plan.
 """
 
 from __future__ import annotations
@@ -18,7 +18,8 @@ def _road_line(rng, offset: float, n: int = 20) -> np.ndarray:
 
 
 def random_scene(rng: np.random.Generator, n_agents: int = 4, n_map: int = 6, T: int = 6, dt: float = 0.5,
-                 token: str = "") -> FilterInput:
+                 token: str = "", near_fraction: float = 0.5) -> FilterInput:
+    """`near_fraction`: probability that an agent is placed close to the plan (else anywhere in range)."""
     speed = float(rng.uniform(0.0, 14.0))
     accel = float(rng.uniform(-1.0, 1.0))
     kappa = float(rng.uniform(-0.005, 0.005))
@@ -33,8 +34,8 @@ def random_scene(rng: np.random.Generator, n_agents: int = 4, n_map: int = 6, T:
     boxes = np.zeros((n_agents, 5))
     trajs = np.zeros((n_agents, 2, T, 2))
     probs = np.zeros((n_agents, 2))
-    near = rng.random() < 0.5  # half of the scenes put the agents close to the plan
     for i in range(n_agents):
+        near = rng.random() < near_fraction  # close to the plan, or anywhere in the perception range
         for _ in range(20):  # not on top of the ego at t0 (that is its own hand-made case)
             x = rng.uniform(-10.0, 45.0) if near else rng.uniform(-30.0, 60.0)
             y = rng.uniform(-8.0, 8.0) if near else rng.uniform(-15.0, 15.0)

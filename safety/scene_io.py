@@ -142,7 +142,7 @@ def scene_to_json(inp: FilterInput) -> dict:
                     "rear_axle_to_center": _num(e.rear_axle_to_center)},
             "plan": _list(inp.plan), "agents": agents,
             "map": [{"label": MAP_LABELS[int(lab)], "score": _num(s), "points": _list(p)}
-                    for p, lab, s in zip(inp.map_points, inp.map_labels, inp.map_scores)]}
+                    for p, lab, s in zip(inp.map_points, inp.map_labels, inp.map_scores, strict=True)]}
 
 
 def result_to_json(r: FilterResult) -> dict:

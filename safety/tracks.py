@@ -51,7 +51,7 @@ def agent_tracks(inp: FilterInput, cfg) -> Tracks:
                 keep = modes[[int(np.argmax(p))]]
             paths = [inp.mode_trajs[i, k] for k in keep]
             probs = [float(inp.mode_probs[i, k]) for k in keep]
-        for path, pr in zip(paths, probs):
+        for path, pr in zip(paths, probs, strict=True):
             c = np.vstack([box[None, :2], np.asarray(path, np.float64)])  # (T+1, 2)
             y = np.empty(T + 1)
             y[0] = box[4]

@@ -21,7 +21,7 @@ def _array(value, name: str, shape: tuple) -> tuple[np.ndarray | None, str | Non
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
         return None, f"{name}: not a numeric array"
-    if arr.ndim != len(shape) or any(s is not None and a != s for a, s in zip(arr.shape, shape)):
+    if arr.ndim != len(shape) or any(s is not None and a != s for a, s in zip(arr.shape, shape, strict=True)):
         want = "(" + ", ".join("*" if s is None else str(s) for s in shape) + ")"
         return None, f"{name}: shape {arr.shape}, expected {want}"
     if not np.all(np.isfinite(arr)):

@@ -34,9 +34,8 @@ def test_bench_filter_rejects_unknown_backend(tmp_path):
 def test_real_keyframes_load():
     if not REAL.is_dir():
         pytest.skip(f"real nuScenes scenes not found at {REAL} (../shared/data is outside the repository)")
-    from vad.commands.bench_filter import _real_inputs
-
     from safety.validate import validate_input
+    from vad.commands.bench_filter import _real_inputs
 
     inputs = _real_inputs(REAL)
     assert len(inputs) > 100

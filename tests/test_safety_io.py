@@ -7,8 +7,15 @@ import pytest
 
 from safety import FilterConfig, FilterStatus, SafetyFilter
 from safety.scenarios import ALL
-from safety.scene_io import (SceneFormatError, read_scenes, result_from_json, result_to_json, scene_from_json,
-                             scene_to_json, write_jsonl)
+from safety.scene_io import (
+    SceneFormatError,
+    read_scenes,
+    result_from_json,
+    result_to_json,
+    scene_from_json,
+    scene_to_json,
+    write_jsonl,
+)
 from vad.cli import main
 
 
@@ -20,7 +27,7 @@ def test_scene_round_trip():
         assert np.array_equal(back.plan, inp.plan)
         assert np.array_equal(back.agent_boxes, inp.agent_boxes)
         assert np.array_equal(back.mode_trajs[back.mode_mask], inp.mode_trajs[inp.mode_mask])
-        assert all(np.array_equal(a, b) for a, b in zip(back.map_points, inp.map_points))
+        assert all(np.array_equal(a, b) for a, b in zip(back.map_points, inp.map_points, strict=True))
         assert np.array_equal(back.map_labels, inp.map_labels)
 
 

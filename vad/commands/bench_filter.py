@@ -2,7 +2,8 @@
 
     vad bench filter [--backends qp,nlp] [--plans 30] [--agents 0,8,32,64] [--map 20,100] [--real] [--out DIR]
 
-For every (agents, map elements) case: random scenes (safety.random_scene), the wall time of the whole
+For every (agents, map elements) case: random scenes (safety.random_scene, a fraction `--near` of the
+agents close to the plan, the rest anywhere in the 60 m x 30 m perception range), the wall time of the whole
 filter call per plan (median / p99, all plans and the plans that needed the filter), status counts, the
 feasibility rate (unchanged or solved), the solver iterations, and the ratio to a bare OSQP solve of the
 same size (the solver's own floor). The first call per case, which builds the problem structures, is
@@ -31,6 +32,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--agents", default="0,8,32,64", help="agent counts")
     p.add_argument("--map", default="20,100", help="map element counts")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--near", type=float, default=0.15,
+                   help="fraction of the agents placed close to the plan (the rest anywhere in range)")
     p.add_argument("--no-sweep", action="store_true", help="skip the threshold sweep")
     p.add_argument("--sweep-backends", default="qp", help="backends for the sweep (default qp)")
     p.add_argument("--real", action="store_true", help="also the real nuScenes keyframes (../shared/data)")
@@ -58,12 +61,12 @@ def _bare_osqp_ms(inp, cfg, repeats: int = 20) -> float:
     prob = _Problem(layout, cfg, soft=False)
     rows = linearize(prep, inp.plan, cfg, layout)
     A_z, l_rows = constraint_rows(prep, inp.plan, rows, layout, cfg)
-    l = np.concatenate([np.maximum(l_rows, -1e30), np.full(prob.nz, -np.inf)])  # no trust region
+    lo = np.concatenate([np.maximum(l_rows, -1e30), np.full(prob.nz, -np.inf)])  # no trust region
     Ax = np.vstack([A_z, np.eye(prob.nz)]).T.reshape(-1)
     times = []
     for _ in range(repeats):
         s = osqp.OSQP()
-        s.setup(prob.P, -2.0 * prob.H @ inp.plan.reshape(-1), prob.A.copy(), l, np.full(prob.m, np.inf),
+        s.setup(prob.P, -2.0 * prob.H @ inp.plan.reshape(-1), prob.A.copy(), lo, np.full(prob.m, np.inf),
                 eps_abs=cfg.osqp_eps, eps_rel=cfg.osqp_eps, max_iter=cfg.osqp_max_iter, polishing=False,
                 verbose=False)
         s.update(Ax=Ax)
@@ -74,8 +77,9 @@ def _bare_osqp_ms(inp, cfg, repeats: int = 20) -> float:
 
 
 def _summary(results, l2=None) -> dict:
-    import numpy as np
     from collections import Counter
+
+    import numpy as np
 
     ms = [r.solve_ms for r in results]
     inter = [r.solve_ms for r in results if r.status.value not in ("unchanged", "invalid_input")]
@@ -88,7 +92,7 @@ def _summary(results, l2=None) -> dict:
            "iterations_median": float(np.median([r.iterations for r in results if r.iterations] or [0]))}
     if l2 is not None:
         out["l2_to_expert_m"] = float(np.mean(l2))
-        out["l2_to_expert_intervened_m"] = float(np.mean([d for d, r in zip(l2, results) if r.intervened] or [0]))
+        out["l2_to_expert_intervened_m"] = float(np.mean([d for d, r in zip(l2, results, strict=True) if r.intervened] or [0]))
     return out
 
 
@@ -132,7 +136,7 @@ def _real_inputs(path: Path):
 def _l2(results, inputs):
     import numpy as np
 
-    return [float(np.linalg.norm(r.trajectory[:, :2] - i.plan, axis=1).mean()) for r, i in zip(results, inputs)]
+    return [float(np.linalg.norm(r.trajectory[:, :2] - i.plan, axis=1).mean()) for r, i in zip(results, inputs, strict=True)]
 
 
 def _sweep(base, inputs, backend: str, expert: bool) -> list[dict]:
@@ -172,7 +176,7 @@ def _plot(sweeps: dict, path: Path) -> None:
         x = [r["mean_deviation_m"] for r in rows]
         y = [100 * r["collision_rate"] for r in rows]
         ax.plot(x, y, "o-", label=name)
-        for r, xi, yi in zip(rows, x, y):
+        for r, xi, yi in zip(rows, x, y, strict=True):
             ax.annotate(f"x{r['scale']:g}", (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=7)
     ax.set_xlabel("mean L2 deviation of the filtered plan [m]")
     ax.set_ylabel("plans whose footprint overlaps an agent [%]")
@@ -215,7 +219,8 @@ def run(args: argparse.Namespace) -> int:
     for na in agent_counts:
         for nm in map_counts:
             rng = np.random.default_rng(args.seed + 1000 * na + nm)
-            scenes = [random_scene(rng, na, nm, token=f"a{na}_m{nm}_{i}") for i in range(args.plans)]
+            scenes = [random_scene(rng, na, nm, token=f"a{na}_m{nm}_{i}", near_fraction=args.near)
+                      for i in range(args.plans)]
             need = next((s for s in scenes if not verify(s, s.plan, base).ok), None)
             bare = _bare_osqp_ms(need, base) if need is not None else float("nan")
             for b in backends:
