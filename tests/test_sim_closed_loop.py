@@ -1,0 +1,75 @@
+"""`vad sim`: the bicycle, the tracker, the driving score, and a short seeded episode (reproducible)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vad.sim.bicycle import BicycleState, step
+from vad.sim.score import PENALTY, driving_score, route_completion
+from vad.sim.tracker import control
+
+
+def test_bicycle_drives_straight_and_turns_left_with_positive_steer():
+    s = BicycleState(0.0, 0.0, 0.0, 5.0)
+    for _ in range(10):
+        s = step(s, 0.0, 0.0, 0.1)
+    assert s.x == pytest.approx(5.0) and s.y == pytest.approx(0.0) and s.v == 5.0
+    t = BicycleState(0.0, 0.0, 0.0, 5.0)
+    for _ in range(10):
+        t = step(t, 0.0, 0.2, 0.1)
+    assert t.yaw > 0.3 and t.y > 0.5
+    stop = step(BicycleState(0, 0, 0, 0.2), -8.0, 0.0, 0.1)
+    assert stop.v == 0.0  # no reversing
+
+
+def test_tracker_follows_an_offset_line_and_the_plan_speed():
+    plan = np.stack([np.arange(1, 7) * 3.0, np.full(6, 1.0)], axis=1)  # 6 m/s, 1 m to the left
+    s = BicycleState(0.0, 0.0, 0.0, 4.0)
+    origin = np.zeros(2)
+    for k in range(30):
+        a, d = control(s, origin, plan, 0.5, 0.1 * k)
+        s = step(s, a, d, 0.1)
+    assert abs(s.y - 1.0) < 0.3
+    assert abs(s.v - 6.0) < 0.5
+
+
+def test_driving_score_multiplies_the_carla_coefficients():
+    ds, pen = driving_score(0.8, ["pedestrian", "vehicle"], 1)
+    assert pen == pytest.approx(0.5 * 0.6 * 0.7)
+    assert ds == pytest.approx(0.8 * pen)
+    assert driving_score(1.0, [], 0) == (1.0, 1.0)
+    assert PENALTY["static"] == 0.65
+    with pytest.raises(ValueError, match="valid"):
+        driving_score(1.0, ["tree"], 0)
+    assert route_completion(50.0, 100.0, 0.0) == 0.5
+    assert route_completion(200.0, 100.0, 50.0) == pytest.approx(0.75)
+
+
+@pytest.mark.slow
+def test_short_episode_is_reproducible_and_scored():
+    from vad.sim.episode import run_episode
+
+    a = run_episode(1, 3, "privileged", "qp", seconds=3.0, keep_frames=True)
+    b = run_episode(1, 3, "privileged", "qp", seconds=3.0)
+    keys = ("route_completion", "progress_m", "collisions", "offroad_steps", "red_line_infractions",
+            "filter_status_counts", "final_speed", "driving_score")
+    assert {k: a.metrics[k] for k in keys} == {k: b.metrics[k] for k in keys}
+    assert a.metrics["replans"] == 6 and sum(a.metrics["filter_status_counts"].values()) == 6
+    assert 0.0 <= a.metrics["driving_score"] <= 1.0
+    assert a.metrics["progress_m"] > 5.0  # it drives
+    assert len(a.frames) == 6 and a.frames[0]["plan"].shape == (6, 2)
+    c = run_episode(1, 3, "constant_velocity", "none", seconds=3.0)
+    assert c.metrics["intervention_rate"] is None and c.metrics["filter_status_counts"] == {}
+
+
+def test_unknown_planner_and_filter_list_valid_choices():
+    from vad.sim.episode import run_episode
+    from vad.sim.planners import make_planner
+
+    with pytest.raises(ValueError, match="privileged"):
+        make_planner("magic")
+    with pytest.raises(ValueError, match="none, qp, nlp"):
+        run_episode(0, 0, "privileged", "lqr", seconds=1.0)
