@@ -18,12 +18,12 @@ MEAN_KEYS = ("driving_score", "route_completion", "infraction_penalty", "collisi
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--planner", default="privileged", help="comma-separated: privileged, constant_velocity")
+    p.add_argument("--planner", default="privileged", help="comma-separated: privileged, constant_velocity, vad")
     p.add_argument("--filter", default="none,qp", help="comma-separated: none, qp, nlp")
     p.add_argument("--episodes", type=int, default=4)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--seconds", type=float, default=15.0, help="episode length [s]")
-    p.add_argument("--ckpt", default=None, help="a trained VAD checkpoint (not wired into the closed loop yet)")
+    p.add_argument("--ckpt", default=None, help="a trained VAD checkpoint (for --planner vad)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--no-gif", action="store_true", help="skip the animated BEV of the first episode")
 
@@ -55,16 +55,15 @@ def run(args: argparse.Namespace) -> int:
     from vad.sim.episode import FILTERS, run_episode
     from vad.sim.planners import PLANNERS
 
-    if args.ckpt:
-        print("error: --ckpt: the trained VAD is not wired into the closed loop yet; valid planners: "
-              f"{', '.join(PLANNERS)}", file=sys.stderr)
-        return 2
     planners = [p.strip() for p in args.planner.split(",") if p.strip()]
     filters = [f.strip() for f in args.filter.split(",") if f.strip()]
     for p in planners:
         if p not in PLANNERS:
             print(f"error: --planner {p!r}; valid choices: {', '.join(PLANNERS)}", file=sys.stderr)
             return 2
+    if "vad" in planners and not args.ckpt:
+        print("error: --planner vad needs --ckpt CHECKPOINT", file=sys.stderr)
+        return 2
     for f in filters:
         if f not in FILTERS:
             print(f"error: --filter {f!r}; valid choices: {', '.join(FILTERS)}", file=sys.stderr)
@@ -79,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     jobs = [(p, f, i) for p in planners for f in filters for i in range(args.episodes)]
     for p, f, i in tqdm(jobs, desc="vad sim", unit="episode"):
         gif = i == 0 and not args.no_gif
-        r = run_episode(i, args.seed, p, f, args.seconds, filter_cfg=cfg.filter, keep_frames=gif)
+        r = run_episode(i, args.seed, p, f, args.seconds, filter_cfg=cfg.filter, keep_frames=gif, ckpt=args.ckpt)
         groups.setdefault(f"{p} + {f}", []).append(
             {"episode": r.episode, "seed": r.seed, "scene": r.scene, "metrics": r.metrics})
         if gif:

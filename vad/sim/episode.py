@@ -19,7 +19,7 @@ import numpy as np
 from vad.conventions import DT
 from vad.sim.bicycle import BicycleState, step
 from vad.sim.infractions import InfractionChecker
-from vad.sim.planners import make_planner
+from vad.sim.planners import PLANNERS, make_planner
 from vad.sim.scene_view import ego_to_world, filter_input, map_lines, scene_view
 from vad.sim.score import driving_score, route_completion
 from vad.sim.tracker import control
@@ -68,10 +68,12 @@ def run_episode(
     tile_size: float = 280.0,
     filter_cfg: Any = None,
     keep_frames: bool = False,
+    ckpt: str | None = None,
 ) -> EpisodeResult:
     if filter_backend not in FILTERS:
         raise ValueError(f"unknown --filter {filter_backend!r}; valid choices: {', '.join(FILTERS)}")
-    plan_fn = make_planner(planner)
+    if planner not in PLANNERS:
+        make_planner(planner)  # raises, listing the valid choices
     flt = None
     if filter_backend != "none":
         import dataclasses
@@ -84,6 +86,7 @@ def run_episode(
     steps = int(round(seconds / SIM_DT))
     reference = expert_progress(seed, episode, tile_size, steps)
     scene = _scene(seed, episode, tile_size)
+    plan_fn = make_planner(planner, ckpt, scene, seed * 1000 + episode)
     ego = scene.agents[0]
     x, y, h = ego.path.pose1(ego.s0)
     state = BicycleState(x, y, h, float(ego.v0))

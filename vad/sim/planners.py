@@ -4,7 +4,8 @@
   it, at the speed the world's own IDM gives the ego against the traffic ahead (vad.sim.traffic), held
   over the horizon (speed >= 0, capped at the route's desired speed);
 - `constant_velocity`: straight on along the current heading at the current speed.
-`make_planner(name)` lists the valid names on a wrong one. The trained VAD is not wired in yet.
+- `vad`: the trained network on freshly rendered camera images (vad.sim.vad_planner; needs a checkpoint).
+`make_planner(name, ckpt=..., scene=..., ground_seed=...)` lists the valid names on a wrong one.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy as np
 from vad.conventions import DT, T_FUTURE
 from vad.sim.scene_view import world_to_ego
 
-PLANNERS = ("privileged", "constant_velocity")
+PLANNERS = ("privileged", "constant_velocity", "vad")
 
 Planner = Callable[..., np.ndarray]
 
@@ -43,7 +44,13 @@ def privileged(traffic, view, steps: int = T_FUTURE, dt: float = DT) -> np.ndarr
     return world_to_ego(pts, st.x, st.y, st.yaw)
 
 
-def make_planner(name: str) -> Planner:
+def make_planner(name: str, ckpt: str | None = None, scene=None, ground_seed: int = 0) -> Planner:
+    if name == "vad":
+        if not ckpt:
+            raise ValueError("planner 'vad' needs a checkpoint (--ckpt)")
+        from vad.sim.vad_planner import VadPlanner
+
+        return VadPlanner(ckpt, scene, ground_seed)
     if name == "privileged":
         return privileged
     if name == "constant_velocity":

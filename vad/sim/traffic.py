@@ -29,10 +29,12 @@ class ReactiveTraffic(Simulator):
         self.t = 0.0  # [s]
         self.on_route = True  # the ego's last position lies within ROUTE_TOLERANCE of its route
 
-    def poses(self, t: float, s: np.ndarray | None = None, dt_ahead: float = 0.0) -> np.ndarray:
-        out = super().poses(t, s, dt_ahead)
+    def poses(self, t: float, s: np.ndarray | None = None, *args, **kwargs) -> np.ndarray:
+        """The world's poses with the ego's replaced by the bicycle's; at anticipated arc lengths `s` the ego
+        is anticipated straight on along its heading by the same distance (s[ego] - its arc length now)."""
+        out = super().poses(t, s, *args, **kwargs)
         e = self.ego_state
-        ahead = e.v * dt_ahead  # other agents anticipate the ego straight on at its speed
+        ahead = 0.0 if s is None else max(float(s[self.ego]) - float(self.s[self.ego]), 0.0)
         out[self.ego] = (e.x + ahead * math.cos(e.yaw), e.y + ahead * math.sin(e.yaw), e.yaw)
         return out
 
