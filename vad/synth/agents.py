@@ -37,6 +37,8 @@ class LaneChange:
     forced: bool = False  # start at `earliest` whatever the target lane holds (a cut-in)
     started: float | None = None  # [s] set by the simulator
     d_from: float = 0.0  # [m] set by the simulator at the start
+    s_start: float = 0.0  # [m] arc length where it starts (set by the simulator)
+    length: float = 1.0  # [m] distance it takes: speed at the start x duration, at least 10 m (simulator)
 
 
 @dataclass

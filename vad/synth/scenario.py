@@ -147,7 +147,8 @@ def plan_scene(loc: LocationMap, index: int, rng: np.random.Generator) -> SceneP
     v_d = float(rng.uniform(6.0, 8.0) if narrow else rng.uniform(8.0, 11.0))
     conn = next(((a, b) for lid, a, b in path.spans if lid.startswith("j/")), None)
     if conn is not None:
-        s0 = max(3.0, conn[0] - v_d * float(rng.uniform(5.0, 8.0)))
+        lead = (7.0, 9.0) if hazard == "stopped_vehicle" else (5.0, 8.0)  # [s] room to overtake before the junction
+        s0 = max(3.0, conn[0] - v_d * float(rng.uniform(*lead)))
     else:
         s0 = float(rng.uniform(3.0, 25.0))
     ego = Agent(

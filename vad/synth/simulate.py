@@ -1,7 +1,8 @@
 """The 10 Hz traffic simulator: IDM lane following, lane changes, hard braking, junction reservations, walkers.
 
-Each vehicle follows its route `Path` at arc length s with a lateral offset d(t) (a lane change blends d with
-a half cosine). Its acceleration is the Intelligent Driver Model against the nearest obstacle in its corridor
+Each vehicle follows its route `Path` at arc length s with a lateral offset d(s) (a lane change blends d with
+a half cosine over the distance it covers in the change's nominal duration, so a stopped car does not slide
+sideways). Its acceleration is the Intelligent Driver Model against the nearest obstacle in its corridor
 ahead: any agent whose footprint (now, or where it will be in `PREVIEW_S` along its own route) overlaps the
 corridor, the end of its route, and the stop line of a junction connector it has not reserved. Reservations
 are first come, first served over geometrically conflicting connectors (a vehicle that asked earlier for a
@@ -46,14 +47,15 @@ def _speed_limit(agent: Agent) -> np.ndarray:
     return vmax
 
 
-def _blend(lc, t: float, d0: float) -> tuple[float, float]:
+def _blend(lc, s: float, d0: float) -> tuple[float, float]:
+    """Lateral offset d [m] and its slope dd/ds at arc length s: a lane change is a half cosine over distance."""
     if lc is None or lc.started is None:
         return d0, 0.0
-    tau = min(max((t - lc.started) / lc.duration, 0.0), 1.0)
+    tau = min(max((s - lc.s_start) / lc.length, 0.0), 1.0)
     dd = lc.d_to - lc.d_from
     d = lc.d_from + dd * (1.0 - math.cos(math.pi * tau)) / 2.0
-    rate = dd * math.pi / (2.0 * lc.duration) * math.sin(math.pi * tau) if tau < 1.0 else 0.0
-    return d, rate
+    slope = dd * math.pi / (2.0 * lc.length) * math.sin(math.pi * tau) if tau < 1.0 else 0.0
+    return d, slope
 
 
 class Simulator:
@@ -77,21 +79,21 @@ class Simulator:
         self.moves = np.array([a.kind == "vehicle" for a in agents])
 
     # --- poses -------------------------------------------------------------------------------------------
-    def _d(self, i: int, t: float) -> tuple[float, float]:
+    def _d(self, i: int, s: float) -> tuple[float, float]:
         a = self.agents[i]
-        return _blend(a.lane_change, t, a.d0)
+        return _blend(a.lane_change, s, a.d0)
 
-    def poses(self, t: float, s: np.ndarray | None = None, dt_ahead: float = 0.0) -> np.ndarray:
-        """(N, 3) reference-point poses at time t (optionally at arc lengths s, time t + dt_ahead for d)."""
+    def poses(self, t: float, s: np.ndarray | None = None) -> np.ndarray:
+        """(N, 3) reference-point poses at time t (optionally at other arc lengths s, e.g. anticipated ones)."""
         s = self.s if s is None else s
         out = np.zeros((len(self.agents), 3))
         for i, a in enumerate(self.agents):
             if a.kind == "static":
                 out[i] = a.pose
             elif a.kind == "vehicle":
-                d, rate = self._d(i, t + dt_ahead)
+                d, slope = self._d(i, s[i])
                 x, y, h = a.path.pose1(s[i], d)
-                out[i] = (x, y, h + math.atan2(rate, max(self.v[i], 2.0)))
+                out[i] = (x, y, h + math.atan(slope))
             else:
                 out[i] = a.path.pose1(min(s[i], a.path.length - 0.3))
                 out[i, :2] = a.path.pose1(s[i])[:2]
@@ -146,7 +148,7 @@ class Simulator:
         speed = self.v.copy()
         # anticipated positions of moving agents after PREVIEW_S along their own routes
         s_pre = self.s + np.where(self.walking | self.moves, self.v, 0.0) * PREVIEW_S
-        pose_pre = self.poses(t, s_pre, PREVIEW_S)
+        pose_pre = self.poses(t, s_pre)
         cen_pre = self.centres(pose_pre)
         acc = np.zeros(len(self.agents))
         for i in self.vehicles:
@@ -166,7 +168,7 @@ class Simulator:
         p = a.path
         s_i, v = self.s[i], self.v[i]
         front = s_i + a.front
-        d_now, _ = self._d(i, t)
+        d_now, _ = self._d(i, s_i)
         lc = a.lane_change
         d_lo = d_hi = d_now
         if lc is not None and lc.started is not None:
@@ -212,7 +214,8 @@ class Simulator:
         # lane changes
         if lc is not None and lc.started is None and t >= lc.earliest and (not lc.when_blocked or static_lead):
             if lc.forced or self._lane_free(i, cen, pose[:, 2], speed, lc.d_to):
-                lc.started, lc.d_from = t, d_now
+                lc.started, lc.d_from, lc.s_start = t, d_now, s_i
+                lc.length = max(v * lc.duration, 10.0)
                 self.events[f"lane_change/{i}"] = t
         # IDM against the nearest obstacle
         k = int(np.argmin(gaps))
