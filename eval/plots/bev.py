@@ -2,7 +2,7 @@
 
 Drawn in the t0 ego frame with x forward pointing up and y left pointing left (the usual BEV convention):
 matplotlib's horizontal axis carries y (inverted) and the vertical axis x, both in metres.
-GT map thin grey, predicted map (score >= 0.5) coloured by class; GT boxes black with dotted futures,
+GT map thin grey (boundary solid, divider dashed, crossing dotted), predicted map (score >= 0.5) coloured by class; GT boxes black with dotted futures,
 predicted boxes (score >= 0.5) purple with their most probable mode dashed; the ego footprint at t0 filled;
 the GT ego path, the raw plan and each filtered plan with their footprints at the last waypoint.
 """
@@ -18,6 +18,7 @@ from vad.conventions import MAP_CLASS_NAMES, Box
 
 SCORE_THRESHOLD = 0.5  # predicted agents / map elements drawn from this confidence
 MAP_COLOURS = {"divider": "tab:orange", "ped_crossing": "tab:cyan", "boundary": "tab:red"}
+GT_MAP_STYLE = {"divider": ("0.55", "--"), "ped_crossing": ("0.55", ":"), "boundary": ("0.3", "-")}  # thin, grey
 PLAN_COLOURS = ("tab:green", "tab:olive", "tab:pink", "tab:brown", "tab:gray")  # filtered plans, in order
 RAW_COLOUR, GT_COLOUR, PRED_COLOUR = "tab:blue", "black", "tab:purple"
 
@@ -57,7 +58,8 @@ def draw_bev(
         return name
 
     for pts, lab in zip(record.map_points, record.map_labels, strict=False):
-        ax.plot(*_xy(pts), color="0.6", lw=0.8, ls="--" if lab == 1 else "-", label=label("GT map"), zorder=1)
+        colour, ls = GT_MAP_STYLE[MAP_CLASS_NAMES[int(lab)]]
+        ax.plot(*_xy(pts), color=colour, lw=0.8, ls=ls, label=label(f"GT {MAP_CLASS_NAMES[int(lab)]}"), zorder=1)
     if pred_line is not None:
         for m in pred_line.get("map", []):
             if m.get("score", 0.0) >= SCORE_THRESHOLD and m.get("label") in MAP_CLASS_NAMES:
