@@ -43,6 +43,15 @@ def scene_ground(tile: Tile, bounds: tuple[float, float, float, float], seed: in
     return rasterize_ground(drivable, crossings, markings, bounds, resolution, seed=seed)
 
 
+def scene_lighting(seed: int):
+    """The renderer's daytime light of one scene (None without a renderer or where it has no variation)."""
+    try:
+        from vad.synth.render import random_lighting
+    except ImportError:
+        return None
+    return random_lighting(seed)
+
+
 def render_views(
     ground,
     boxes: np.ndarray,  # (N, 7) world frame: x, y, z_centre, l, w, h, yaw
@@ -50,6 +59,8 @@ def render_views(
     sensors: list[Sensor],
     ego_to_world: np.ndarray,  # (4, 4)
     size: tuple[int, int],  # (W, H) [px]
+    instance_ids: list[str] | None = None,  # (N,) stable ids: one shade per agent across frames
+    lighting=None,  # the scene's light (`scene_lighting`); None: the renderer's default
 ) -> list[np.ndarray]:
     """One (H, W, 3) uint8 image per camera sensor, in the order of `sensors` (the lidar is skipped)."""
     w, h = size
@@ -62,5 +73,8 @@ def render_views(
             out.append(np.full((h, w, 3), GREY, dtype=np.uint8))
             continue
         cam_to_world = ego_to_world @ sensor.to_ego()
-        out.append(render(ground, boxes, classes, np.asarray(sensor.intrinsic), cam_to_world, w, h))
+        options = {"instance_ids": instance_ids} if instance_ids is not None else {}
+        if lighting is not None:
+            options["lighting"] = lighting
+        out.append(render(ground, boxes, classes, np.asarray(sensor.intrinsic), cam_to_world, w, h, **options))
     return out

@@ -125,7 +125,7 @@ _LOCATIONS_CACHE: dict = {}
 
 def _scene_job(job, locations: dict | None = None):
     """Simulate, render and write scene `index` into `root`; returns (records, keyframes, attempts)."""
-    from vad.synth.camera_images import scene_ground
+    from vad.synth.camera_images import scene_ground, scene_lighting
     from vad.synth.nuscenes_writer import DatasetWriter
     from vad.synth.rig import rig
     from vad.synth.world import build_location
@@ -144,9 +144,11 @@ def _scene_job(job, locations: dict | None = None):
     cx, cy = plan.tile.centre
     bounds = (max(ego_xy[:, 0].min() - m, cx - half), max(ego_xy[:, 1].min() - m, cy - half),
               min(ego_xy[:, 0].max() + m, cx + half), min(ego_xy[:, 1].max() + m, cy + half))
-    ground = scene_ground(plan.tile, bounds, cfg.seed * 1000 + index, cfg.ground_resolution)
+    scene_seed = cfg.seed * 1000 + index
+    ground = scene_ground(plan.tile, bounds, scene_seed, cfg.ground_resolution)
     writer = DatasetWriter(root, cfg.version, cfg.seed, rig(cfg.image_size), cfg.image_size, cfg.jpeg_quality)
-    n_key = writer.add_scene(index, plan, traj, max(int(round(cfg.scene_seconds * 2)), 1), ground, check, attempts)
+    n_key = writer.add_scene(index, plan, traj, max(int(round(cfg.scene_seconds * 2)), 1), ground, check, attempts,
+                             lighting=scene_lighting(scene_seed))
     return writer.scene_part(), n_key, attempts, check.ok
 
 

@@ -85,7 +85,7 @@ class DatasetWriter:
         return make_token(self.seed, *parts)
 
     def add_scene(self, index: int, plan: ScenePlan, traj: Trajectories, n_keyframes: int, ground,
-                  check: SceneCheck, attempts: int) -> int:
+                  check: SceneCheck, attempts: int, lighting=None) -> int:
         from PIL import Image
 
         name = f"synth-{index:04d}"
@@ -131,7 +131,7 @@ class DatasetWriter:
             ego_to_world = pose_matrix(ego_xyz[k], eyaw)
             boxes = np.concatenate([axyz[k], lwh, ayaw[k][:, None]], axis=1)  # (N, 7) world
             images = render_views(ground, boxes, [a.category for a in agents], self.sensors, ego_to_world,
-                                  self.image_size)
+                                  self.image_size, instance_ids=inst_tok, lighting=lighting)
             counts = np.zeros(len(agents), dtype=np.int64)
             cam = 0
             for s in self.sensors:

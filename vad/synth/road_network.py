@@ -237,11 +237,13 @@ def build_tile(kind: str, centre: tuple[float, float], size: float, rng: np.rand
     from shapely.geometry import MultiPoint, Polygon
 
     pts = []
-    for k in arm_ids:
+    for k in arm_ids:  # the junction reaches 0.3 m into each arm: the union has no seams along the joints
         r = tile.roads[f"a{k}"]
         x, y, h = r.centre.start
-        nrm = np.array([-math.sin(h), math.cos(h)])
-        pts += [np.array([x, y]) + r.half_width * nrm, np.array([x, y]) - r.half_width * nrm]
+        nrm, u = np.array([-math.sin(h), math.cos(h)]), np.array([math.cos(h), math.sin(h)])
+        for along in (0.0, 0.3):
+            o = np.array([x, y]) + along * u
+            pts += [o + r.half_width * nrm, o - r.half_width * nrm]
     for lane in tile.lanes.values():
         if lane.connector:
             pts += list(Polygon(lane.polygon()).exterior.coords)
