@@ -123,6 +123,8 @@ def test_csv_has_one_row_per_sample_and_source(report, world):
     for r in rows:
         if r["source"] == "expert (GT)" and r["l2_stp3_3s"]:
             assert float(r["l2_stp3_3s"]) == 0.0
+        if not r["l2_stp3_3s"]:  # an empty metric cell always says why
+            assert r["note"], r
         if r["kind"] == "filtered":
             assert r["status"] in {"unchanged", "solved", "relaxed", "fallback", "invalid_input"}
             assert float(r["solve_ms"]) >= 0.0

@@ -133,6 +133,9 @@ def sample_rows(
     for s in sources:
         if s.label not in extras:
             continue
-        rows.append({**base, "source": s.label, "kind": s.kind, "variant": s.variant,
-                     **extras[s.label], **scored.get(s.label, {})})
+        row = {**base, "source": s.label, "kind": s.kind, "variant": s.variant, **extras[s.label],
+               **scored.get(s.label, {})}
+        if s.label in scored and not np.isfinite(row.get("l2_stp3_3s", np.nan)) and not row["note"]:
+            row["note"] = "not counted: the GT ego future does not reach 3 s (eval.require_full_future)"
+        rows.append(row)
     return rows
