@@ -80,32 +80,20 @@ class DemoRun:
                                  "--out", str(records), "--overwrite"])
         return records
 
-    def _steps(self, records: Path) -> int:
-        """Optimizer steps that fit the time budget, from a short timed run (steps 2.. of 6)."""
-        if self.quick:
-            return self.cfg.quick_steps
-        probe = self.out / "runs" / ".calibration"
-        if not (probe / "losses.jsonl").exists():
-            self.vad("calibrate", ["train", "--config", self.preset, "--data", str(records), "--out", str(probe),
-                                   "--no-progress", "--set", "train.steps=6", "--set", "train.ckpt_every=1000",
-                                   "--set", "train.val_max_samples=1", *sum((["--set", s] for s in self.sets), [])])
-        times = [json.loads(ln)["time"] for ln in (probe / "losses.jsonl").read_text().splitlines()]
-        per_step = (times[-1] - times[1]) / max(len(times) - 2, 1) if len(times) >= 3 else \
-            self.cfg.seconds_per_step_guess
-        return max(int(self.cfg.train_minutes * 60 / per_step), 10)
-
     def train(self, records: Path) -> dict[str, Path]:
-        steps = None
+        """Both variants; a full run is bounded by time (the lr schedule follows the elapsed fraction)."""
         ckpts = {}
         for name, variant in VARIANTS.items():
             run = self.out / "runs" / name
             ckpts[name] = run / "last.pt"
             if self.skip(f"train {name}", run / "summary.json"):
                 continue
-            steps = steps or self._steps(records)
-            budget = 0.0 if self.quick else self.cfg.train_minutes * 60 * 1.15  # hard stop past the estimate
-            sets = [*variant, f"train.steps={steps}", f"train.time_budget_s={budget}",
-                    f"train.ckpt_every={max(steps // 4, 1)}", "train.val_max_samples=60", *self.sets]
+            if self.quick:
+                budget = [f"train.steps={self.cfg.quick_steps}", "train.ckpt_every=1000"]
+            else:
+                budget = [f"train.time_budget_s={self.cfg.train_minutes * 60}", "train.steps=0", "train.epochs=0",
+                          "train.ckpt_every=200"]
+            sets = [*variant, *budget, "train.val_max_samples=60", *self.sets]
             argv = ["train", "--config", self.preset, "--data", str(records), "--out", str(run)]
             if (run / "last.pt").exists():
                 argv.append("--resume")  # an interrupted earlier demo: continue it

@@ -17,9 +17,11 @@ class TrainConfig:
     warmup_steps: int = 500  # linear warmup from lr * warmup_ratio
     warmup_ratio: float = 1.0 / 3.0
     min_lr_ratio: float = 1e-3  # cosine floor, as a fraction of lr
+    warmup_fraction: float = 0.05  # warmup share of the run when it is bounded by time alone
     steps: int = 0  # optimizer-step budget; 0 = use `epochs`
     epochs: int = 1
-    time_budget_s: float = 0.0  # stop cleanly after this many seconds of training (0 = no limit) [s]
+    time_budget_s: float = 0.0  # [s] stop cleanly after this much training time (0 = no limit); with
+    # steps = epochs = 0 the lr schedule then runs on the elapsed fraction of the budget instead of steps
     amp: Literal["auto", "bf16", "none"] = "auto"  # auto = bf16 autocast on CUDA, none on CPU
     ckpt_every: int = 500  # [steps] checkpoint interval (and always at the end)
     keep_checkpoints: int = 2  # step checkpoints kept besides last.pt / best.pt

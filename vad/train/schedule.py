@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import torch
 from torch import nn
@@ -34,5 +35,18 @@ def lr_factor(step: int, total_steps: int, cfg: TrainConfig) -> float:
     return cfg.min_lr_ratio + (1.0 - cfg.min_lr_ratio) * 0.5 * (1.0 + math.cos(math.pi * progress))
 
 
-def build_scheduler(optimizer: torch.optim.Optimizer, total_steps: int, cfg: TrainConfig):
+def progress_factor(progress: float, cfg: TrainConfig) -> float:
+    """Multiplier of the base lr at `progress` in [0, 1] of a time-bounded run: warmup, then cosine."""
+    w = cfg.warmup_fraction
+    if progress < w:
+        return cfg.warmup_ratio + (1.0 - cfg.warmup_ratio) * progress / w
+    p = min((progress - w) / max(1.0 - w, 1e-9), 1.0)
+    return cfg.min_lr_ratio + (1.0 - cfg.min_lr_ratio) * 0.5 * (1.0 + math.cos(math.pi * p))
+
+
+def build_scheduler(optimizer: torch.optim.Optimizer, total_steps: int, cfg: TrainConfig,
+                    progress: Callable[[], float] | None = None):
+    """By optimizer steps out of `total_steps`, or, given `progress` (elapsed fraction of a time budget), by time."""
+    if progress is not None:
+        return torch.optim.lr_scheduler.LambdaLR(optimizer, lambda _s: progress_factor(progress(), cfg))
     return torch.optim.lr_scheduler.LambdaLR(optimizer, lambda s: lr_factor(s, total_steps, cfg))

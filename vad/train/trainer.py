@@ -110,9 +110,13 @@ class Trainer:
         self.optimizer = build_optimizer(self.model, cfg.train)
         per_epoch = self.sampler.batches_per_epoch
         self.total_steps = cfg.train.steps or cfg.train.epochs * per_epoch
-        if self.total_steps == 0:  # time budget only: schedule as if for one long run, stop on time
+        self.elapsed_s = 0.0  # training time of earlier (resumed) processes [s]
+        self._started = time.monotonic()
+        progress = None
+        if self.total_steps == 0:  # bounded by time alone: the lr follows the elapsed fraction of the budget
             self.total_steps = 10**7
-        self.scheduler = build_scheduler(self.optimizer, self.total_steps, cfg.train)
+            progress = self._progress
+        self.scheduler = build_scheduler(self.optimizer, self.total_steps, cfg.train, progress)
         self.step = 0
         self.best_val: dict[str, float] = {}
         if resume:
@@ -141,6 +145,7 @@ class Trainer:
         self.optimizer.load_state_dict(ckpt["optimizer"])
         self.scheduler.load_state_dict(ckpt["scheduler"])
         self.step = int(ckpt["step"])
+        self.elapsed_s = float(ckpt.get("elapsed_s", 0.0))
         self.best_val = dict(ckpt.get("best_val", {}))
         rng = ckpt.get("rng", [])
         if self.info.rank < len(rng):
@@ -171,6 +176,7 @@ class Trainer:
             "optimizer": self.optimizer.state_dict(),
             "scheduler": self.scheduler.state_dict(),
             "step": self.step,
+            "elapsed_s": self.elapsed_s + time.monotonic() - self._started,
             "rng": rng,
             "config": config_to_dict(self.cfg),
             "best_val": self.best_val,
@@ -215,9 +221,14 @@ class Trainer:
             with open(self.run_dir / "losses.jsonl", "a") as f:
                 f.write(json.dumps({"step": self.step, "time": round(time.time(), 3), **losses}) + "\n")
 
+    def _progress(self) -> float:
+        budget = self.cfg.train.time_budget_s
+        return min((self.elapsed_s + time.monotonic() - self._started) / budget, 1.0) if budget > 0 else 0.0
+
     def _stop_on_time(self, started: float) -> bool:
         budget = self.cfg.train.time_budget_s
-        flag = torch.tensor([1.0 if budget > 0 and time.monotonic() - started > budget else 0.0])
+        spent = self.elapsed_s + time.monotonic() - started
+        flag = torch.tensor([1.0 if budget > 0 and spent > budget else 0.0])
         if self.info.enabled:
             dist.broadcast(flag, src=0)
         return bool(flag.item())
@@ -227,7 +238,7 @@ class Trainer:
 
         from vad.train.validate import validate
 
-        started = time.monotonic()
+        started = self._started = time.monotonic()
         first_step = self.step
         bar = tqdm(total=self.total_steps if self.total_steps < 10**7 else None, initial=self.step,
                    disable=not self.progress, desc="train", dynamic_ncols=True)
