@@ -26,6 +26,8 @@ def test_lateral_offset_ramps_to_the_offset_at_the_end():
     out = lateral_offset(plan, -1.5)
     np.testing.assert_allclose(out[:, 0], plan[:, 0])
     np.testing.assert_allclose(out[:, 1], -1.5 * np.arange(1, 7) / 6)
+    standing = np.zeros((6, 2))
+    np.testing.assert_allclose(lateral_offset(standing, 2.0), standing)  # no sideways crabbing
 
 
 def test_speed_scale_keeps_the_path_and_scales_distance():
@@ -98,7 +100,7 @@ def test_bench_real_on_two_keyframes(tmp_path):
     assert main(["data", "scenarionet", "--input", str(SCENE), "--out", str(records)]) == 0
     out = tmp_path / "bench"
     assert main(["bench", "real", "--data", str(records), "--out", str(out), "--maps", str(MAPS),
-                 "--max-keyframes", "2", "--worst", "2"]) == 0
+                 "--max-keyframes", "2", "--worst", "2", "--nlp-stride", "1"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     check = summary["expert_check"]
     assert check["keyframes"] == 2 and check["expert_l2_max_m"] == 0.0

@@ -13,6 +13,7 @@ import numpy as np
 from safety.poses import headings
 
 LATERAL_RANGE = (0.5, 2.0)  # [m] |offset| reached at the last waypoint, either side
+LATERAL_FULL_PATH = 10.0  # [m] a plan shorter than this gets the offset scaled down (a car cannot crab sideways)
 SPEED_RANGE = (0.6, 1.4)  # factor on the distance travelled by every waypoint
 
 
@@ -40,11 +41,16 @@ def expert_plan(future: np.ndarray, mask: np.ndarray, dt: float) -> np.ndarray:
 
 
 def lateral_offset(plan: np.ndarray, offset: float) -> np.ndarray:
-    """Shift waypoint t by offset * t / T [m] to the left of the path (negative = right): a smooth drift."""
+    """Shift waypoint t by offset * t / T [m] to the left of the path (negative = right): a smooth drift.
+
+    The offset shrinks with the path length below LATERAL_FULL_PATH (none at all for a standing ego), so
+    the drift stays drivable: a lateral move needs forward motion.
+    """
     plan = np.asarray(plan, dtype=np.float64)
     yaw = headings(plan)
     normal = np.stack([-np.sin(yaw), np.cos(yaw)], axis=1)  # (T, 2) left of the heading
-    ramp = np.arange(1, len(plan) + 1) / len(plan)
+    length = float(np.linalg.norm(np.diff(np.vstack([np.zeros((1, 2)), plan]), axis=0), axis=1).sum())
+    ramp = np.arange(1, len(plan) + 1) / len(plan) * min(1.0, length / LATERAL_FULL_PATH)
     return plan + (offset * ramp)[:, None] * normal
 
 

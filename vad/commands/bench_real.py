@@ -24,7 +24,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--backends", default="qp,nlp", help="comma-separated filter backends: qp, nlp")
     p.add_argument("--seed", type=int, default=0, help="seed of the expert perturbations")
     p.add_argument("--max-keyframes", type=int, default=None, help="only the first N keyframes (tests)")
-    p.add_argument("--nlp-stride", type=int, default=1, help="run the (slower) NLP on every N-th keyframe only")
+    p.add_argument("--nlp-stride", type=int, default=4,
+                   help="run the (slower) NLP on every N-th keyframe only (1: all; the default keeps the full "
+                        "bench near 10 minutes on 2 cores)")
     p.add_argument("--worst", type=int, default=6, help="number of worst-case BEV plots")
 
 
