@@ -7,7 +7,8 @@ For one plan:
 4. otherwise the minimum-violation plan among the backend's candidates and a jerk-limited emergency
    braking profile along the raw path, ranked by (kinematic limits broken, summed constraint shortfall with
    a real-footprint overlap counted 10x): a backend candidate -> `relaxed`, the braking profile (or a
-   failed solver) -> `fallback`.
+   failed solver) -> `fallback`; where the raw plan itself ranks best, it is returned unchanged as
+   `relaxed` (intervened = False): the filter never makes a plan worse than its input.
 Never raises: an unexpected error inside a backend also ends in `fallback`, with its message.
 """
 
@@ -79,6 +80,12 @@ class SafetyFilter:
         # the minimum-violation drivable plan: kinematics first, then the summed constraint shortfall
         rank = lambda c: (cfg.kinematics and not c[1].kinematics_ok, c[1].shortfall)  # noqa: E731
         best = min(candidates, key=rank, default=None)
+        if rank((raw, raw_v)) <= min(rank((brake, brake_v)), rank(best) if best else (True, np.inf)):
+            # never worse than the input: nothing found violates less than the raw plan itself
+            return FilterResult(inp.token, self.backend.name, FilterStatus.RELAXED, trajectory(inp.plan, inp.dt),
+                                False, 1e3 * (time.perf_counter() - start), iterations, raw_v.margins,
+                                raw_v.margins, raw_v.kinematics_ok,
+                                "no plan found violates less than the raw plan: " + "; ".join(raw_v.failures))
         if best is None or rank((brake, brake_v)) < rank(best):
             why = note or "no candidate plan"
             if best is not None:

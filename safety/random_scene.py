@@ -13,7 +13,7 @@ from safety.input import BOUNDARY, DIVIDER, PED_CROSSING, EgoState, FilterInput
 
 def _road_line(rng, offset: float, n: int = 20) -> np.ndarray:
     x = np.linspace(-20.0, 60.0, n)
-    bend = rng.uniform(-0.004, 0.004)
+    bend = rng.uniform(-0.0015, 0.0015)  # [1/m] gentle: at most ~1.4 m off at 30 m
     return np.stack([x, offset + bend * x**2 + rng.normal(0.0, 0.02, n)], 1)
 
 

@@ -35,7 +35,9 @@ def check_result(f: SafetyFilter, seed: int, n_agents: int, n_map: int):
     if raw_v.ok:
         assert r.status == FilterStatus.UNCHANGED and np.array_equal(r.trajectory[:, :2], inp.plan)
     else:
-        assert r.status != FilterStatus.UNCHANGED and r.intervened
+        assert r.status != FilterStatus.UNCHANGED
+        if not r.intervened:  # the raw plan itself was the minimum-violation plan
+            assert r.status == FilterStatus.RELAXED and np.array_equal(r.trajectory[:, :2], inp.plan)
     v = verify(inp, r.trajectory[:, :2], f.config)
     if r.status == FilterStatus.SOLVED:
         assert v.ok and v.kinematics_ok, v.failures

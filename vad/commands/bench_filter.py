@@ -3,15 +3,16 @@
     vad bench filter [--backends qp,nlp] [--plans 30] [--agents 0,8,32,64] [--map 20,100] [--real] [--out DIR]
 
 For every (agents, map elements) case: random scenes (safety.random_scene, a fraction `--near` of the
-agents close to the plan, the rest anywhere in the 60 m x 30 m perception range), the wall time of the whole
-filter call per plan (median / p99, all plans and the plans that needed the filter), status counts, the
+agents close to the plan, the rest anywhere in the 60 m x 30 m perception range), the wall time of the
+whole filter call per plan (median / p99, all plans and the plans that needed the filter), status counts, the
 feasibility rate (unchanged or solved), the solver iterations, and the ratio to a bare OSQP solve of the
 same size (the solver's own floor). The first call per case, which builds the problem structures, is
 reported apart (build_ms). A threshold sweep (agent and boundary margins scaled) shows the
-safety-vs-deviation trade-off as a curve (printed, and a PNG). With `--real`, the ten real nuScenes scenes
-of ../shared/data/nuscenes-mini-scenarionet (GT agents with their real futures, the real drivable-area
-outlines, the expert's own future as the raw plan) give per-backend status counts and the L2 of the
-filtered plans to the expert, and the sweep runs on them.
+safety-vs-deviation trade-off as a curve (printed, and a PNG): the mean L2 deviation against the share of
+plans that fail the paper's thresholds (with the t0 rule) and the real-footprint collision rate. With
+`--real`, the ten real nuScenes scenes of ../shared/data/nuscenes-mini-scenarionet (GT agents with their
+real futures, the real drivable-area outlines, the expert's own future as the raw plan) give per-backend
+status counts and the L2 of the filtered plans to the expert, and the sweep runs on them.
 """
 
 from __future__ import annotations
@@ -146,6 +147,7 @@ def _sweep(base, inputs, backend: str, expert: bool) -> list[dict]:
     from tqdm import tqdm
 
     from safety import SafetyFilter
+    from safety.check import verify
 
     rows = []
     for k in tqdm(SWEEP, desc=f"sweep ({backend})", unit="setting"):
@@ -155,9 +157,11 @@ def _sweep(base, inputs, backend: str, expert: bool) -> list[dict]:
         res = [f.filter(i) for i in inputs]
         dev = _l2(res, inputs)
         coll = [r.margins.collision < 0 for r in res]
+        ref = [not verify(i, r.trajectory[:, :2], base).ok for r, i in zip(res, inputs, strict=True)]
         rows.append({"scale": k, "front_m": 3.0 * k, "side_m": 1.5 * k, "boundary_m": 1.0 * k,
                      "mean_deviation_m": float(np.mean(dev)), "collision_rate": float(np.mean(coll)),
                      "raw_collision_rate": float(np.mean([r.raw_margins.collision < 0 for r in res])),
+                     "paper_threshold_violation_rate": float(np.mean(ref)),
                      "intervention_rate": float(np.mean([r.intervened for r in res])),
                      "status": {s: sum(r.status.value == s for r in res) for s in
                                 ("unchanged", "solved", "relaxed", "fallback")},
@@ -174,12 +178,12 @@ def _plot(sweeps: dict, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(6, 4))
     for name, rows in sweeps.items():
         x = [r["mean_deviation_m"] for r in rows]
-        y = [100 * r["collision_rate"] for r in rows]
+        y = [100 * r["paper_threshold_violation_rate"] for r in rows]
         ax.plot(x, y, "o-", label=name)
         for r, xi, yi in zip(rows, x, y, strict=True):
             ax.annotate(f"x{r['scale']:g}", (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=7)
     ax.set_xlabel("mean L2 deviation of the filtered plan [m]")
-    ax.set_ylabel("plans whose footprint overlaps an agent [%]")
+    ax.set_ylabel("plans failing the paper's thresholds (t0 rule) [%]")
     ax.set_title("safety filter: threshold scale (x1 = the paper's 3.0 / 1.5 / 1.0 m)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
@@ -277,11 +281,12 @@ def run(args: argparse.Namespace) -> int:
             rows = _sweep(base, inputs, b, expert)
             sweeps[f"{b} ({'real' if expert else 'random'} scenes)"] = rows
             print(f"\nthreshold sweep ({b}, {'real keyframes, L2 to the expert' if expert else 'random scenes'}):")
-            print(f"  {'scale':>5} {'front/side/bnd m':>17} {'dev m':>6} {'coll %':>6} {'raw coll %':>10} "
-                  f"{'interv %':>8}  status")
+            print(f"  {'scale':>5} {'front/side/bnd m':>17} {'dev m':>6} {'fail@x1 %':>9} {'coll %':>6} "
+                  f"{'raw coll %':>10} {'interv %':>8}  status")
             for r in rows:
                 print(f"  {r['scale']:5.2f} {r['front_m']:5.2f}/{r['side_m']:4.2f}/{r['boundary_m']:4.2f}    "
-                      f"{r['mean_deviation_m']:6.3f} {100 * r['collision_rate']:6.1f} "
+                      f"{r['mean_deviation_m']:6.3f} {100 * r['paper_threshold_violation_rate']:9.1f} "
+                      f"{100 * r['collision_rate']:6.1f} "
                       f"{100 * r['raw_collision_rate']:10.1f} {100 * r['intervention_rate']:8.1f}  {r['status']}")
         report["sweep"] = sweeps
         out = Path(args.out)
