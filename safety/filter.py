@@ -52,6 +52,18 @@ class SafetyFilter:
                 traj = np.zeros((0, 4))
             return FilterResult(str(token), name, FilterStatus.INVALID_INPUT, traj, False,
                                 1e3 * (time.perf_counter() - start), 0, UNKNOWN, UNKNOWN, False, msg)
+        try:
+            return self._filter_valid(inp, start)
+        except Exception as e:  # never raise: the last resort is braking along the raw path, unverified
+            raw = np.asarray(inp.plan, np.float64)
+            brake = braking_plan(raw, inp.dt, inp.ego.speed, cfg.fallback_decel, inp.ego.accel, cfg.max_jerk)
+            return FilterResult(inp.token, name, FilterStatus.FALLBACK, trajectory(brake, inp.dt), True,
+                                1e3 * (time.perf_counter() - start), 0, UNKNOWN, UNKNOWN, False,
+                                f"internal error, margins unknown: {type(e).__name__}: {e}")
+
+    def _filter_valid(self, inp: FilterInput, start: float) -> FilterResult:
+        cfg = self.config
+        name = self.backend.name
         raw = np.asarray(inp.plan, np.float64)
         tracks = agent_tracks(inp, cfg)
         raw_v = verify(inp, raw, cfg, tracks)

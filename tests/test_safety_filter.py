@@ -162,3 +162,18 @@ def test_batch_call():
     results = f.filter_batch(inputs)
     assert [r.token for r in results] == [i.token for i in inputs]
     assert all(r.solve_ms > 0 for r in results)
+
+
+def test_a_failing_backend_ends_in_fallback_not_an_exception():
+    class Broken:
+        name = "broken"
+
+        def solve(self, prep, cfg):
+            raise RuntimeError("solver crashed")
+
+    f = SafetyFilter(FilterConfig(), backend=Broken())
+    inp = ALL["stopped_vehicle"]()
+    r = f.filter(inp)
+    assert r.status == FilterStatus.FALLBACK and "RuntimeError" in r.message
+    assert r.trajectory[-1, 3] < inp.ego.speed  # braking along the raw path
+    honest(f, inp, r)
