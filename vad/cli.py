@@ -27,6 +27,7 @@ COMMANDS: list[tuple[tuple[str, ...], str, str]] = [
     (("bench", "model"), "bench_model", "network latency per module"),
     (("bench", "train"), "bench_train", "training throughput"),
     (("bench", "real"), "bench_real", "the filter on the real nuScenes scenes"),
+    (("bench", "highway"), "bench_highway", "the planner + filter in highway-env (optional extra sim)"),
     (("model", "summary"), "model_summary", "parameters and MACs per module"),
     (("config",), "config", "print the resolved config"),
 ]

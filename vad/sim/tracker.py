@@ -23,7 +23,8 @@ def plan_speeds(origin: np.ndarray, plan: np.ndarray, dt: float) -> np.ndarray:
     return np.linalg.norm(np.diff(pts, axis=0), axis=1) / dt
 
 
-def control(state: BicycleState, origin: np.ndarray, plan: np.ndarray, dt: float, age: float) -> tuple[float, float]:
+def control(state: BicycleState, origin: np.ndarray, plan: np.ndarray, dt: float, age: float,
+            wheelbase: float = WHEELBASE) -> tuple[float, float]:
     """(accel [m/s^2], steer [rad]) to follow `plan` (world frame, made `age` s ago at `origin`)."""
     speeds = plan_speeds(origin, plan, dt)
     k = min(int(age / dt), len(speeds) - 1)
@@ -51,4 +52,4 @@ def control(state: BicycleState, origin: np.ndarray, plan: np.ndarray, dt: float
     if ld2 < 1e-6 or v_target < 0.05:
         return accel, 0.0
     curvature = 2.0 * target[1] / ld2
-    return accel, math.atan(WHEELBASE * curvature)
+    return accel, math.atan(wheelbase * curvature)
