@@ -77,7 +77,19 @@ def _bare_osqp_ms(inp, cfg, repeats: int = 20) -> float:
     return float(np.median(times))
 
 
-def _summary(results, l2=None) -> dict:
+def _timed(f, inputs, desc: str):
+    """Filter every input; also the process CPU time per call [ms] (robust to other load on the machine)."""
+    from tqdm import tqdm
+
+    results, cpu = [], []
+    for i in tqdm(inputs, desc=desc, unit="plan", leave=False):
+        t = time.process_time()
+        results.append(f.filter(i))
+        cpu.append(1e3 * (time.process_time() - t))
+    return results, cpu
+
+
+def _summary(results, l2=None, cpu=None) -> dict:
     from collections import Counter
 
     import numpy as np
@@ -91,6 +103,10 @@ def _summary(results, l2=None) -> dict:
            "feasible_rate": (status["unchanged"] + status["solved"]) / max(len(results), 1),
            "solved_rate_intervened": status["solved"] / max(len(inter), 1),
            "iterations_median": float(np.median([r.iterations for r in results if r.iterations] or [0]))}
+    if cpu is not None:
+        solved = [c for c, r in zip(cpu, results, strict=True) if r.status.value not in ("unchanged", "invalid_input")]
+        out.update(median_cpu_ms=_percentile(cpu, 50), p99_cpu_ms=_percentile(cpu, 99),
+                   median_cpu_ms_intervened=_percentile(solved, 50))
     if l2 is not None:
         out["l2_to_expert_m"] = float(np.mean(l2))
         out["l2_to_expert_intervened_m"] = float(np.mean([d for d, r in zip(l2, results, strict=True) if r.intervened] or [0]))
@@ -198,7 +214,6 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
 
     import numpy as np
-    from tqdm import tqdm
 
     from safety import SafetyFilter
     from safety.check import verify
@@ -219,7 +234,8 @@ def run(args: argparse.Namespace) -> int:
         return 2
     report: dict = {"config": dataclasses.asdict(base), "cases": []}
     print(f"{'agents':>6} {'map':>4} {'backend':>7} {'med ms':>7} {'p99 ms':>7} {'med* ms':>8} {'p99* ms':>8} "
-          f"{'feas':>5} {'solved*':>7} {'iters':>5} {'osqp ms':>7} {'ratio':>6}  status   (* = plans the filter changed)")
+          f"{'cpu ms':>6} {'cpu* ms':>7} {'feas':>5} {'solved*':>7} {'iters':>5} {'osqp ms':>7} {'ratio':>6}  status"
+          "   (* = plans the filter had to solve; ms = wall, cpu = process CPU time)")
     for na in agent_counts:
         for nm in map_counts:
             rng = np.random.default_rng(args.seed + 1000 * na + nm)
@@ -232,14 +248,15 @@ def run(args: argparse.Namespace) -> int:
                 t = time.perf_counter()
                 f.filter(need if need is not None else scenes[0])  # builds the structures
                 build = 1e3 * (time.perf_counter() - t)
-                res = [f.filter(s) for s in tqdm(scenes, desc=f"{b} a{na} m{nm}", unit="plan", leave=False)]
-                s = _summary(res)
+                res, cpu = _timed(f, scenes, f"{b} a{na} m{nm}")
+                s = _summary(res, cpu=cpu)
                 s.update(agents=na, map=nm, backend=b, build_ms=build, bare_osqp_ms=bare,
                          ratio_to_bare_osqp=s["median_ms_intervened"] / bare if bare == bare else float("nan"))
                 report["cases"].append(s)
                 st = " ".join(f"{k[:3]}={v}" for k, v in sorted(s["status"].items()))
                 print(f"{na:>6} {nm:>4} {b:>7} {s['median_ms']:7.2f} {s['p99_ms']:7.2f} "
-                      f"{s['median_ms_intervened']:8.2f} {s['p99_ms_intervened']:8.2f} {s['feasible_rate']:5.2f} "
+                      f"{s['median_ms_intervened']:8.2f} {s['p99_ms_intervened']:8.2f} {s['median_cpu_ms']:6.1f} "
+                      f"{s['median_cpu_ms_intervened']:7.1f} {s['feasible_rate']:5.2f} "
                       f"{s['solved_rate_intervened']:7.2f} {s['iterations_median']:5.0f} {bare:7.3f} "
                       f"{s['ratio_to_bare_osqp']:6.1f}  {st}", flush=True)
     real_inputs = None
@@ -263,12 +280,12 @@ def run(args: argparse.Namespace) -> int:
         print("  " + ", ".join(f"{k} {100 * v:.0f}%" for k, v in t0.items()))
         for b in backends:
             f = SafetyFilter(dataclasses.replace(base, backend=b))
-            res = [f.filter(i) for i in tqdm(real_inputs, desc=f"real ({b})", unit="plan", leave=False)]
-            s = _summary(res, _l2(res, real_inputs))
+            res, cpu = _timed(f, real_inputs, f"real ({b})")
+            s = _summary(res, _l2(res, real_inputs), cpu)
             report["real"][b] = s
             print(f"  {b}: status {s['status']}, L2 to expert {s['l2_to_expert_m']:.3f} m "
                   f"(intervened plans {s['l2_to_expert_intervened_m']:.3f} m), median {s['median_ms']:.2f} ms, "
-                  f"p99 {s['p99_ms']:.2f} ms")
+                  f"p99 {s['p99_ms']:.2f} ms (CPU median {s['median_cpu_ms']:.2f} ms)")
     if not args.no_sweep:
         expert = real_inputs is not None
         if expert:
