@@ -135,7 +135,8 @@ def sample_rows(
             continue
         row = {**base, "source": s.label, "kind": s.kind, "variant": s.variant, **extras[s.label],
                **scored.get(s.label, {})}
-        if s.label in scored and not np.isfinite(row.get("l2_stp3_3s", np.nan)) and not row["note"]:
-            row["note"] = "not counted: the GT ego future does not reach 3 s (eval.require_full_future)"
+        if s.label in scored and not np.isfinite(row.get("l2_stp3_3s", np.nan)):
+            why = "not counted: the GT ego future does not reach 3 s (eval.require_full_future)"
+            row["note"] = f"{row['note']}; {why}" if row["note"] else why
         rows.append(row)
     return rows
