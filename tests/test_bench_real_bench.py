@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
-from pathlib import Path
 
 from eval.real.drivable import DrivableAreaError, DrivableAreas, load_geojson_area, offroad_steps
 from eval.real.perturb import expert_plan, keyframe_rng, lateral_offset, perturbed_experts, speed_scale

@@ -8,7 +8,6 @@ Metrics: crashed, progress along the route [m], mean speed, arrival (intersectio
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np

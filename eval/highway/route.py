@@ -27,7 +27,7 @@ class RouteLanes:
         if dest:
             nodes = net.shortest_path(start[1], dest)
             lanes = [start] + [(a, b, start[2] if start[2] < len(net.graph[a][b]) else 0)
-                               for a, b in zip(nodes[:-1], nodes[1:])]
+                               for a, b in zip(nodes[:-1], nodes[1:], strict=True)]
         else:
             lanes = [start]
             nxt = net.next_lane(start, position=vehicle.position)

@@ -23,8 +23,8 @@ def _lane_lines(env, ego) -> tuple[list[np.ndarray], list[int]]:
     net = env.unwrapped.road.network
     lines, labels = [], []
     ex, ey = float(ego.position[0]), float(ego.position[1])
-    for a, tos in net.graph.items():
-        for b, lanes in tos.items():
+    for tos in net.graph.values():
+        for lanes in tos.values():
             if not all(isinstance(lane, StraightLane) for lane in lanes):
                 return [], []  # not a plain highway: no map for the filter
             for k, lane in enumerate(lanes):

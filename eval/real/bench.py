@@ -196,7 +196,7 @@ def run_bench(
     cases.sort(key=lambda c: c[0], reverse=True)
     out = Path(out_dir)
     plots = []
-    for k, (score, res, p, labs) in enumerate(cases[:worst]):
+    for k, (_, res, p, labs) in enumerate(cases[:worst]):
         statuses = ", ".join(f"{lab.split(' + ')[1]}: {next(r['status'] for r in res.rows if r['source'] == lab)}"
                              for lab in labs)
         title = f"{res.record.sample_token} {p} ({statuses})"

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from vad.sim.infractions import box_polygon
 from vad.conventions import EGO_LENGTH, EGO_REAR_AXLE_TO_CENTER, EGO_WIDTH
+from vad.sim.infractions import box_polygon
 
 HALF_VIEW = 30.0  # [m]
 
@@ -25,7 +25,7 @@ def _draw_poly(ax, poly, **kw) -> None:
     ax.add_patch(Polygon(np.asarray(poly.exterior.coords), closed=True, **kw))
 
 
-def frame_image(scene, frame: dict, title: str) -> "np.ndarray":
+def frame_image(scene, frame: dict, title: str) -> np.ndarray:
     """(H, W, 3) uint8 RGB image of one frame."""
     import matplotlib
 

@@ -10,7 +10,6 @@ and routes `vad data synth` draws. The ego starts where that scene's ego starts;
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
 from typing import Any
 

@@ -66,7 +66,7 @@ def clip_lines(lines, labels, x, y, yaw) -> tuple[tuple[np.ndarray, ...], np.nda
 
     window = box(X_RANGE[0], Y_RANGE[0], X_RANGE[1], Y_RANGE[1])
     out, out_labels = [], []
-    for pts, lab in zip(lines, labels):
+    for pts, lab in zip(lines, labels, strict=True):
         local = world_to_ego(pts, x, y, yaw)
         if len(local) < 2:
             continue
@@ -86,7 +86,7 @@ def scene_view(traffic, lines, labels, accel: float, yaw_rate: float, steps: int
     e = traffic.ego_state
     poses = traffic.world_poses()
     keep = []
-    for i, a in enumerate(traffic.agents):
+    for i in range(len(traffic.agents)):
         if i == traffic.ego:
             continue
         rel = world_to_ego(poses[i, :2], e.x, e.y, e.yaw)[0]
