@@ -47,6 +47,7 @@ def draw_bev(
     raw_plan: np.ndarray | None,
     filtered: dict[str, np.ndarray],
     title: str = "",
+    raw_label: str = "raw (learned) plan",
 ) -> None:
     """Draw one sample on `ax`; record: a SceneRecord; filtered: label -> (T, 2) [m] plan."""
     used: set[str] = set()
@@ -92,7 +93,7 @@ def draw_bev(
                 zorder=7)
     plans = []
     if raw_plan is not None:
-        plans.append(("raw (learned) plan", np.asarray(raw_plan), RAW_COLOUR, "o"))
+        plans.append((raw_label, np.asarray(raw_plan), RAW_COLOUR, "o"))
     for k, (name, plan) in enumerate(filtered.items()):
         plans.append((name, np.asarray(plan), PLAN_COLOURS[k % len(PLAN_COLOURS)], "s"))
     for name, plan, colour, marker in plans:

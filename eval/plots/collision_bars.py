@@ -35,7 +35,7 @@ def plot_collision_bars(path: str | os.PathLike, summaries: dict[str, dict[str, 
             heights = [100.0 * v if v is not None else 0.0 for v in vals]
             ax.bar(pos, heights, width, color=cmap(4 * s + h), label=f"{name}, {t} s")
             for p, v, hgt in zip(pos, vals, heights, strict=True):
-                text = "n/a" if v is None else f"{hgt:.1f}"
+                text = "n/a" if v is None else f"{hgt:.2f}"
                 ax.text(p, hgt, text, ha="center", va="bottom", fontsize=6, rotation=90)
             top = max([top, *heights])
             k += 1

@@ -21,6 +21,7 @@ def plot_sample(
     raw_plan: np.ndarray | None,
     filtered: dict[str, np.ndarray],
     caption: str = "",
+    raw_label: str = "raw (learned) plan",
 ) -> Path:
     """Write the figure of one sample; `filtered` maps a source label to its (T, 2) [m] plan."""
     import matplotlib
@@ -37,9 +38,9 @@ def plot_sample(
         fig, (ax_bev, ax_cam) = plt.subplots(1, 2, figsize=(7.0 + 5.0 * aspect, 9.5), layout="constrained",
                                              gridspec_kw={"width_ratios": [1.0, 0.9 * aspect]})
     title = "BEV, t0 ego frame: x forward (up), y left; metres"
-    draw_bev(ax_bev, record, pred_line, raw_plan, filtered, title)
+    draw_bev(ax_bev, record, pred_line, raw_plan, filtered, title, raw_label)
     if ax_cam is not None:
-        plans = ([("raw (learned) plan", raw_plan, RAW_COLOUR)] if raw_plan is not None else []) + [
+        plans = ([(raw_label, raw_plan, RAW_COLOUR)] if raw_plan is not None else []) + [
             (name, plan, PLAN_COLOURS[k % len(PLAN_COLOURS)]) for k, (name, plan) in enumerate(filtered.items())
         ]
         gt = np.asarray(record.ego_future)[np.asarray(record.ego_future_mask, bool)]

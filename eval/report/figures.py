@@ -21,8 +21,12 @@ def _score_text(row: dict[str, Any]) -> str:
 
     status = f", {row['status']}" if row.get("status") else ""
     if num("l2_stp3_3s") == "n/a":
-        return f"{row['source']}: not counted ({row.get('note') or 'no full 3 s GT future'}){status}"
+        return f"{row['source']}: {row.get('note') or 'not counted'}{status}"
     return f"{row['source']}: L2 3 s {num('l2_stp3_3s')} m, collision {num('col_box_stp3_3s')}{status}"
+
+
+def _slug(token: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in token)[:40]
 
 
 def write_plots(
@@ -35,6 +39,8 @@ def write_plots(
     from eval.plots.collision_bars import plot_collision_bars
     from eval.plots.sample_figure import plot_sample
 
+    for stale in plot_dir.glob("sample_*.png"):  # an earlier report's samples, so the folder matches report.md
+        stale.unlink()
     paths = [plot_collision_bars(plot_dir / "collision_rates.png", summary["planning"])]
     main = sources[0]
     mine = [s for s in sources if s.kind == KIND_FILTERED and s.variant == main.variant]
@@ -47,6 +53,7 @@ def write_plots(
         record = store.load(token)
         filtered = {s.label: s.filtered.plans[token].trajectory[:, :2] for s in mine if token in s.filtered.plans}
         caption = why + "\n" + "\n".join(_score_text(r) for r in by_token.get(token, []) if r["kind"] != "expert")
-        paths.append(plot_sample(plot_dir / f"sample_{k:02d}_{token[:12]}.png", store, record,
-                                 main.preds.lines.get(token), main.preds.plans.get(token), filtered, caption))
+        paths.append(plot_sample(plot_dir / f"sample_{k:02d}_{_slug(token)}.png", store, record,
+                                 main.preds.lines.get(token), main.preds.plans.get(token), filtered, caption,
+                                 raw_label=f"raw plan: {main.label}"))
     return paths

@@ -1,7 +1,7 @@
 """Which samples a report plots: the learned plan's worst ones, and those a filter changed most.
 
 Worst = highest exact-box collision (ST-P3 convention at 3 s), ties broken by L2 at 3 s; changed most =
-largest mean deviation of the first filtered source from its raw plan. Half of `count` each (the rest from
+largest mean deviation of the first filtered source from its raw plan (samples that count first). Half of `count` each (the rest from
 the other list when one runs short), no sample twice, in that order.
 """
 
@@ -31,7 +31,7 @@ def select_samples(
     changed_list: list[tuple[str, str]] = []
     if filtered is not None:
         theirs = [r for r in rows if r["source"] == filtered and _num(r, "deviation_mean_m") > 0]
-        theirs.sort(key=lambda r: _num(r, "deviation_mean_m"), reverse=True)
+        theirs.sort(key=lambda r: (_num(r, "l2_stp3_3s") > -math.inf, _num(r, "deviation_mean_m")), reverse=True)
         changed_list = [(r["token"], f"changed most by {filtered} (mean deviation "
                                      f"{_num(r, 'deviation_mean_m'):.2f} m)") for r in theirs]
     chosen: dict[str, str] = {}
