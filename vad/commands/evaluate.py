@@ -1,6 +1,6 @@
 """`vad eval`: score learned, filtered, oracle-filtered and expert plans on the same samples; tables and plots.
 
-    vad eval --preds PREDS [--preds LABEL=PREDS2 ...] [--filtered [LABEL=]FILTERED ...] --data RECORDS --out DIR
+    vad eval --preds PREDS [--preds LABEL=PREDS2 ...] [--filtered [LABEL=]FILTERED[@VARIANT] ...] --data RECORDS --out DIR
     vad eval --preds PREDS --data RECORDS --write-oracle-scenes ORACLE.jsonl    (then `vad filter --scenes`)
 
 PREDS: `vad predict` files (the first is the main model, e.g. `ego_status=...`, the others its variants,
@@ -18,8 +18,8 @@ import sys
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--preds", action="append", required=True, metavar="[LABEL=]PREDS",
                    help="predictions file of `vad predict` (repeatable; the first is the main model)")
-    p.add_argument("--filtered", action="append", default=[], metavar="[LABEL=]FILTERED",
-                   help="output of `vad filter` (repeatable)")
+    p.add_argument("--filtered", action="append", default=[], metavar="[LABEL=]FILTERED[@VARIANT]",
+                   help="output of `vad filter` (repeatable); @VARIANT: the --preds label whose plans it filtered")
     p.add_argument("--data", required=True, metavar="RECORDS", help="records folder with the GT")
     p.add_argument("--out", metavar="DIR", help="report folder")
     p.add_argument("--dataroot", default=None, help="where the records' images are, if the dataset moved")
