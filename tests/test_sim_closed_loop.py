@@ -71,3 +71,13 @@ def test_unknown_planner_and_filter_list_valid_choices():
         make_planner("magic")
     with pytest.raises(ValueError, match="none, qp, nlp"):
         run_episode(0, 0, "privileged", "lqr", seconds=1.0)
+
+
+def test_sim_command_refuses_bad_arguments(tmp_path, capsys):
+    from vad.cli import main
+
+    assert main(["sim", "--planner", "magic", "--out", str(tmp_path)]) == 2
+    assert "valid choices" in capsys.readouterr().err
+    assert main(["sim", "--planner", "vad", "--out", str(tmp_path)]) == 2
+    assert "--ckpt" in capsys.readouterr().err
+    assert main(["sim", "--filter", "lqr", "--out", str(tmp_path)]) == 2
