@@ -29,6 +29,7 @@ class TrainConfig:
     val_max_samples: int = 200  # cap on validation samples per evaluation
     log_every: int = 10  # [steps] TensorBoard / progress-bar refresh
     split: str = "train"
+    subset: int = 0  # train on the first N samples of the split only (0 = all): overfit checks, debugging
     val_split: str = "val"
 
     def __post_init__(self) -> None:

@@ -94,6 +94,8 @@ class Trainer:
         if not (data_dir / "manifest.json").is_file():
             raise TrainingError(f"{data_dir}: no records here (manifest.json missing); run `vad data convert`")
         self.dataset = RecordDataset(data_dir, cfg.train.split, cfg.data, train=True)
+        if cfg.train.subset > 0:
+            self.dataset.tokens = self.dataset.tokens[: cfg.train.subset]
         if len(self.dataset) == 0:
             raise TrainingError(f"{data_dir}: split '{cfg.train.split}' has no samples")
         self.sampler = ResumableSampler(len(self.dataset), cfg.seed, self.info.rank, self.info.world_size,

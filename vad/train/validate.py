@@ -24,6 +24,8 @@ def validate(model: nn.Module, cfg: Config, records_dir: str | Path, device: tor
     dataset = RecordDataset(records_dir, cfg.train.val_split, cfg.data, train=False)
     if len(dataset) == 0:
         return {}
+    if cfg.train.subset > 0 and cfg.train.val_split == cfg.train.split:  # an overfit check: the same samples
+        dataset.tokens = dataset.tokens[: cfg.train.subset]
     limit = min(len(dataset), max_samples or cfg.train.val_max_samples)
     if limit < len(dataset):  # an even spread over the split, always the same samples
         idx = np.linspace(0, len(dataset) - 1, limit).round().astype(int)
