@@ -13,6 +13,7 @@ worse when the rate is 0); the real footprint never touches an agent after t0, w
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,7 +67,8 @@ def _agents(inp, cfg, tracks: Tracks, pos, yaw, times, failures, short_out) -> t
     c0 = _ego_centers(np.zeros((1, 2)), np.zeros(1), ego)
     # real footprint: never touches after t0
     real = (ego.length, ego.width)
-    _, coll0 = min_clearance(c0, np.zeros(1), real, tracks.centers[:, :1], tracks.yaws[:, :1], tracks.sizes, 0.0)
+    coll0 = _cached(inp, ("coll0", _tracks_key(tracks)), lambda: min_clearance(
+        c0, np.zeros(1), real, tracks.centers[:, :1], tracks.yaws[:, :1], tracks.sizes, 0.0)[1])
     vals, coll = min_clearance(e_ctr, e_yaw, real, a_pos, a_yaw, tracks.sizes, cfg.tolerance)
     if coll < -cfg.tolerance:
         failures.append(f"collision: real footprint overlaps an agent by {-coll:.3f} m")
@@ -80,9 +82,8 @@ def _agents(inp, cfg, tracks: Tracks, pos, yaw, times, failures, short_out) -> t
         margin = float(h.min())
     else:
         size = (ego.length + 2 * cfg.agent_front_margin, ego.width + 2 * cfg.agent_side_margin)
-        h0, _ = min_clearance(c0, np.zeros(1), size, tracks.centers[:, :1], tracks.yaws[:, :1], tracks.sizes,
-                              np.inf)
-        h0 = h0[:, 0]
+        h0 = _cached(inp, ("h0", _tracks_key(tracks), size), lambda: min_clearance(
+            c0, np.zeros(1), size, tracks.centers[:, :1], tracks.yaws[:, :1], tracks.sizes, np.inf)[0][:, 0])
         bound = barrier_bound(h0[:, None], tau[None], cfg)
         h, margin = min_clearance(e_ctr, e_yaw, size, a_pos, a_yaw, tracks.sizes, bound + cfg.tolerance)
     short = h < bound - cfg.tolerance
@@ -102,9 +103,31 @@ def _footprints(pos, yaw, ego) -> tuple[np.ndarray, np.ndarray]:
     return shapely.polygons(corners), np.concatenate([flat.min(0), flat.max(0)])
 
 
+_CACHE: OrderedDict = OrderedDict()  # id(input) -> (input, {key: value}): per-scene values reused across candidates
+
+
+def _cached(inp, key, make):
+    """`make()` once per (scene, key) while the scene is among the last few verified (identity-checked)."""
+    entry = _CACHE.get(id(inp))
+    if entry is None or entry[0] is not inp:
+        entry = (inp, {})
+        _CACHE[id(inp)] = entry
+        while len(_CACHE) > 8:
+            _CACHE.popitem(last=False)
+    if key not in entry[1]:
+        entry[1][key] = make()
+    return entry[1][key]
+
+
+def _tracks_key(tracks: Tracks) -> int:
+    return hash((tracks.centers.tobytes(), tracks.yaws.tobytes(), tracks.sizes.tobytes()))
+
+
 def _map_lines(inp, label: int, cfg) -> list:
-    return [shapely.LineString(np.asarray(p, np.float64)) for p, lab, s in
-            zip(inp.map_points, inp.map_labels, inp.map_scores, strict=True) if lab == label and s >= cfg.map_score_threshold]
+    return _cached(inp, ("lines", label, cfg.map_score_threshold), lambda: [
+        shapely.LineString(np.asarray(p, np.float64)) for p, lab, s in
+        zip(inp.map_points, inp.map_labels, inp.map_scores, strict=True)
+        if lab == label and s >= cfg.map_score_threshold])
 
 
 def _near(lines: list, bbox: np.ndarray, dist: float) -> np.ndarray:
