@@ -3,6 +3,7 @@
 The ego's plan (vad.conventions' horizon, 6 x 0.5 s) is tracked by vad.sim.tracker.control (pure pursuit,
 speed P control) with highway-env's vehicle length as the wheelbase of its bicycle; the controller's
 acceleration and steering angle are normalised into highway-env's ContinuousAction ranges.
+highway-env's vehicles can reverse under braking; the command never brakes below standstill.
 Metrics: crashed, progress along the route [m], mean speed, arrival (intersection), filter interventions.
 """
 
@@ -74,6 +75,7 @@ def run_episode(scenario: str, seed: int, planner: str = "idm", backend: str = "
                 origin, plan_w, age = np.array([ex, ey]), ego_to_world(plan, ex, ey, eh), 0.0
             state = BicycleState(float(ego.position[0]), float(ego.position[1]), float(ego.heading), float(ego.speed))
             a, steer = control(state, origin, plan_w, DT, age, wheelbase=float(ego.LENGTH))
+            a = max(a, -max(float(ego.speed), 0.0) * POLICY_HZ)  # brake to a stop, never into reverse
             action = np.array([np.clip(a / max(abs(acc_range[0]), acc_range[1]), -1, 1),
                                np.clip(steer / steer_range[1], -1, 1)], dtype=np.float32)
             _, _, terminated, truncated, info = env.step(action)
