@@ -138,7 +138,7 @@ def test_multimodal_option_uses_the_second_mode():
     "change, field",
     [
         (lambda i: dataclasses.replace(i, plan=np.where(np.arange(12).reshape(6, 2) == 5, np.nan, i.plan)), "plan"),
-        (lambda i: dataclasses.replace(i, agent_boxes=i.agent_boxes * np.inf), "agents.box"),
+        (lambda i: dataclasses.replace(i, agent_boxes=np.full_like(i.agent_boxes, np.inf)), "agents.box"),
         (lambda i: dataclasses.replace(i, map_points=(np.zeros((3, 2)),) + i.map_points[1:]), "map[0].points"),
         (lambda i: dataclasses.replace(i, map_points=(np.zeros((1, 2)),) + i.map_points[1:]), "map[0].points"),
         (lambda i: dataclasses.replace(i, mode_trajs=i.mode_trajs[:, :, :4]), "agents.modes.traj"),
