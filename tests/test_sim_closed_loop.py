@@ -81,3 +81,6 @@ def test_sim_command_refuses_bad_arguments(tmp_path, capsys):
     assert main(["sim", "--planner", "vad", "--out", str(tmp_path)]) == 2
     assert "--ckpt" in capsys.readouterr().err
     assert main(["sim", "--filter", "lqr", "--out", str(tmp_path)]) == 2
+    assert main(["sim", "--planner", "vad", "--ckpt", str(tmp_path / "missing.pt"), "--episodes", "1",
+                 "--seconds", "0.5", "--out", str(tmp_path)]) == 2
+    assert "missing.pt" in capsys.readouterr().err

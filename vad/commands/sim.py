@@ -76,9 +76,16 @@ def run(args: argparse.Namespace) -> int:
     groups: dict[str, list[dict]] = {}
     gifs = []
     jobs = [(p, f, i) for p in planners for f in filters for i in range(args.episodes)]
+    from vad.train.checkpoint import CheckpointError
+
     for p, f, i in tqdm(jobs, desc="vad sim", unit="episode"):
         gif = i == 0 and not args.no_gif
-        r = run_episode(i, args.seed, p, f, args.seconds, filter_cfg=cfg.filter, keep_frames=gif, ckpt=args.ckpt)
+        try:
+            r = run_episode(i, args.seed, p, f, args.seconds, filter_cfg=cfg.filter, keep_frames=gif,
+                            ckpt=args.ckpt)
+        except (CheckpointError, ValueError) as e:
+            print(f"error: episode {i} ({p} + filter {f}): {e}", file=sys.stderr)
+            return 2
         groups.setdefault(f"{p} + {f}", []).append(
             {"episode": r.episode, "seed": r.seed, "scene": r.scene, "metrics": r.metrics})
         if gif:
