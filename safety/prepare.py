@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from safety.input import BOUNDARY, DIVIDER, FilterInput
+from safety.poses import headings
 from safety.separation import box_separation, point_separation
 from safety.tracks import Tracks, agent_tracks
 
@@ -54,8 +55,6 @@ def _resample(points: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarra
 
 def _ego_pose_points(inp: FilterInput) -> np.ndarray:
     """(T+1, 2) footprint centres along the raw plan (heading from the motion), t0 first."""
-    from safety.poses import headings
-
     yaw = np.concatenate([[0.0], headings(inp.plan)])
     pos = np.vstack([np.zeros((1, 2)), inp.plan])
     return pos + inp.ego.rear_axle_to_center * np.stack([np.cos(yaw), np.sin(yaw)], 1)

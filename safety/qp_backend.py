@@ -111,7 +111,6 @@ class _Problem:
         else:
             self.A = Az
         self.A.sort_indices()
-        self.slack_weight = cfg.slack_weight
         self.solver = osqp.OSQP()
         self.solver.setup(self.P, np.zeros(nz + ns), self.A, np.full(m + ns, -np.inf), np.full(m + ns, np.inf),
                           eps_abs=cfg.osqp_eps if not soft else max(cfg.osqp_eps, 1e-3),
