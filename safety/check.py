@@ -123,9 +123,18 @@ def _tracks_key(tracks: Tracks) -> int:
     return hash((tracks.centers.tobytes(), tracks.yaws.tobytes(), tracks.sizes.tobytes()))
 
 
+def _line(points: np.ndarray):
+    """A shapely line without repeated consecutive points (GEOS distances turn NaN on zero-length segments);
+    a point where nothing moves."""
+    pts = np.asarray(points, np.float64)
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9])
+    pts = pts[keep]
+    return shapely.LineString(pts) if len(pts) >= 2 else shapely.Point(pts[0])
+
+
 def _map_lines(inp, label: int, cfg) -> list:
     return _cached(inp, ("lines", label, cfg.map_score_threshold), lambda: [
-        shapely.LineString(np.asarray(p, np.float64)) for p, lab, s in
+        _line(p) for p, lab, s in
         zip(inp.map_points, inp.map_labels, inp.map_scores, strict=True)
         if lab == label and s >= cfg.map_score_threshold])
 
@@ -216,7 +225,7 @@ def verify(inp: FilterInput, plan: np.ndarray, cfg, tracks: Tracks | None = None
     poly0, bbox0 = _footprints(np.zeros((1, 2)), np.zeros(1), inp.ego)
     poly0 = poly0[0]
     bbox = np.concatenate([np.minimum(bbox[:2], bbox0[:2]), np.maximum(bbox[2:], bbox0[2:])])
-    path = shapely.LineString(np.vstack([np.zeros((1, 2)), plan])) if len(plan) else shapely.Point(0, 0)
+    path = _line(np.vstack([np.zeros((1, 2)), plan]))
     bound_f: list[str] = []
     bound_s: list[float] = []
     bm, bm0 = _boundary(inp, cfg, polys, bbox, poly0, path, tau, bound_f, bound_s)

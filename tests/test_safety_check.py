@@ -102,3 +102,14 @@ def test_no_scene_margins_are_infinite():
     inp = FilterInput(plan=straight_plan(5.0), ego=EgoState(speed=5.0))
     v = verify(inp, inp.plan, CFG)
     assert v.ok and all(math.isinf(getattr(v.margins, k)) for k in ("agent", "boundary", "direction"))
+
+
+def test_repeated_polyline_points_do_not_turn_margins_nan():
+    line = np.array([[-10.0, -3.0], [10.0, -3.0], [40.0, -3.0]])
+    plan = straight_plan(5.0)
+    clean = verify(scene(plan, 5.0, [], [(BOUNDARY, line)]), plan, CFG)
+    doubled = verify(scene(plan, 5.0, [], [(BOUNDARY, np.repeat(line, 2, axis=0))]), plan, CFG)
+    assert math.isfinite(doubled.margins.boundary)
+    assert doubled.margins.boundary == pytest.approx(clean.margins.boundary, abs=1e-9)
+    stopped = verify(scene(np.zeros((6, 2)), 0.0, [], [(BOUNDARY, line)]), np.zeros((6, 2)), CFG)
+    assert stopped.ok and math.isfinite(stopped.margins.boundary)
