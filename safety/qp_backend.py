@@ -21,6 +21,7 @@ from safety.linearize import Layout, Rows, linearize
 from safety.objective import cost_matrix, difference_matrix
 from safety.path_speed import retime_along_path
 from safety.prepare import Prepared
+from safety.row_packing import binding_rows, pack, row_capacity
 from safety.separation import half_extent
 
 INF = osqp.constant("OSQP_INFTY")  # OSQP reads bounds beyond this as infinite; finite huge ones hurt its scaling
@@ -80,23 +81,22 @@ def constraint_rows(prep: Prepared, plan: np.ndarray, rows: Rows, layout: Layout
 
 
 class _Problem:
-    """One OSQP structure for a layout, with (soft) or without (hard) slacks; numbers updated in place."""
+    """One OSQP structure for a horizon and a row capacity, with (soft) or without (hard) slacks; numbers
+    updated in place. `rows`: linearised-row capacity (default: every row of the layout)."""
 
-    def __init__(self, layout: Layout, cfg, soft: bool):
+    def __init__(self, layout: Layout, cfg, soft: bool, rows: int | None = None):
         T = layout.horizon
-        # rows: separation, direction cones, kinematics, then 2T trust-region rows |z - z_k| <= radius
-        self.m_lin = layout.sep_rows + 2 * layout.dir_rows + ROWS_PER_STEP * T
+        # rows: linearised (separation, direction cones, kinematics, packed), then 2T trust-region rows
+        self.m_lin = full_rows(layout) if rows is None else rows
         self.m = self.m_lin + 2 * T
         self.nz = 2 * T
         self.soft = soft
         m, nz = self.m, self.nz
         self.H = cost_matrix(T, cfg)
-        # slacks on every linearised row; kinematic slacks cost KINEMATIC_PRICE times more, so a
-        # minimum-violation plan gives up clearance before drivability; the trust region stays hard
+        # slacks on every linearised row (priced per solve: kinematic rows KINEMATIC_PRICE times more, so
+        # a minimum-violation plan gives up clearance before drivability); the trust region stays hard
         self.n_safe = self.m_lin
-        n_safety = layout.sep_rows + 2 * layout.dir_rows
-        self.slack_price = np.full(self.m_lin, cfg.slack_weight)
-        self.slack_price[n_safety:] *= KINEMATIC_PRICE
+        self.slack_price = slack_prices(layout, cfg) if rows is None else np.full(self.m_lin, cfg.slack_weight)
         ns = self.n_safe if soft else 0
         blocks = [sp.csc_matrix(2 * self.H)] + ([sp.identity(ns) * 1e-2] if soft else [])
         self.P = sp.triu(sp.block_diag(blocks, format="csc"), format="csc")
@@ -119,8 +119,9 @@ class _Problem:
                           polishing=False, verbose=False, warm_starting=True, check_termination=5)
 
     def solve(self, raw: np.ndarray, A_z: np.ndarray, l_rows: np.ndarray, center: np.ndarray | None = None,
-              radius: float = np.inf):
-        """One solve; the plan may move at most `radius` [m] per coordinate from `center` (T, 2)."""
+              radius: float = np.inf, price: np.ndarray | None = None):
+        """One solve; the plan may move at most `radius` [m] per coordinate from `center` (T, 2).
+        `price` (m_lin,): slack price per row (soft problem; default the layout's)."""
         q = -2.0 * self.H @ raw.reshape(-1)
         A_all = np.vstack([A_z, np.eye(self.nz)])
         r = min(radius, INF)
@@ -130,12 +131,24 @@ class _Problem:
         Ax = A_all.T.reshape(-1)  # CSC order: column by column
         if self.soft:
             ns = self.n_safe
-            q = np.concatenate([q, self.slack_price])
+            q = np.concatenate([q, self.slack_price if price is None else price])
             lo = np.concatenate([lo, np.zeros(ns)])
             u = np.concatenate([u, np.full(ns, np.inf)])
             Ax = np.concatenate([Ax, np.ones(2 * ns)])
         self.solver.update(q=q, l=lo, u=u, Ax=Ax)
         return self.solver.solve(raise_error=False)
+
+
+def full_rows(layout: Layout) -> int:
+    """Linearised rows of a layout: separation, direction cones (two per slot), kinematics."""
+    return layout.sep_rows + 2 * layout.dir_rows + ROWS_PER_STEP * layout.horizon
+
+
+def slack_prices(layout: Layout, cfg) -> np.ndarray:
+    """(full_rows,) slack price per linearised row: safety rows at slack_weight, kinematic rows higher."""
+    price = np.full(full_rows(layout), cfg.slack_weight)
+    price[layout.sep_rows + 2 * layout.dir_rows:] *= KINEMATIC_PRICE
+    return price
 
 
 class QPBackend:
@@ -145,12 +158,23 @@ class QPBackend:
         self.cfg = cfg
         self._problems: dict[tuple[Layout, bool], _Problem] = {}
         self._path_problems: dict = {}
+        self._prices: dict = {}
 
-    def problem(self, layout: Layout, soft: bool) -> _Problem:
-        key = (layout, soft)
+    def problem(self, layout: Layout, soft: bool, rows: int | None = None) -> _Problem:
+        key = (layout.horizon, rows, soft) if rows is not None else (layout, soft)
         if key not in self._problems:
-            self._problems[key] = _Problem(layout, self.cfg, soft)
+            self._problems[key] = _Problem(layout, self.cfg, soft, rows)
         return self._problems[key]
+
+    def _solve_packed(self, layout: Layout, soft: bool, raw, A_z, l_rows, plan, radius):
+        """Solve with only the rows that can bind within the trust region (safety.row_packing)."""
+        keep = binding_rows(A_z, l_rows, plan.reshape(-1), radius)
+        cap = row_capacity(int(keep.sum()))
+        price = self._prices.get(layout)
+        if price is None:
+            price = self._prices[layout] = slack_prices(layout, self.cfg)
+        A_p, l_p, price_p = pack(A_z, l_rows, price, keep, cap)
+        return self.problem(layout, soft, cap).solve(raw, A_p, l_p, plan, radius, price_p)
 
     def solve(self, prep: Prepared, cfg, start: np.ndarray | None = None) -> SolveOutput:
         """Hard-constrained rounds; once a round is infeasible, the soft (minimum-violation) problem."""
@@ -167,11 +191,11 @@ class QPBackend:
             # rounds, and every minimum-violation round, stay within the trust region where the
             # linearisation holds
             radius = np.inf if it == 1 else cfg.trust_region
-            res = self.problem(layout, False).solve(raw, A_z, l_rows, plan, radius)
+            res = self._solve_packed(layout, False, raw, A_z, l_rows, plan, radius)
             status = res.info.status_val
             soft = status not in OK_STATUS
             if soft:  # this round's linearisation has no feasible point: minimum violation instead
-                res = self.problem(layout, True).solve(raw, A_z, l_rows, plan, min(radius, cfg.trust_region_soft))
+                res = self._solve_packed(layout, True, raw, A_z, l_rows, plan, min(radius, cfg.trust_region_soft))
                 status = res.info.status_val
             if status not in (SOFT_OK if soft else OK_STATUS) or res.x is None or not np.all(np.isfinite(res.x)):
                 return SolveOutput(plan, it, np.inf, False, f"osqp: {res.info.status}")

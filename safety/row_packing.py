@@ -1,0 +1,49 @@
+"""Pack only the rows that can bind into a smaller OSQP structure (the solver's active-set pre-filter).
+
+A round's rows A z >= l (dense over the few position columns) mostly cannot bind: slots without an
+obstacle (l = -inf), and, inside a trust region |z - c|_inf <= r, every row whose value at the centre
+exceeds r * |a|_1 (its smallest value over that box is still >= l). Dropping them leaves the very same
+feasible set, so the solution is unchanged, while OSQP's cost per ADMM iteration and its iteration count
+fall with the row count. The kept rows go into a structure of a fixed row capacity (ROW_BUCKETS), padded
+with zero rows that bound nothing, so each capacity keeps one structure that is only updated.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+ROW_BUCKETS = (16, 32, 48, 64, 96, 128, 192, 256, 384, 512, 768, 1024)
+INACTIVE = -1e30  # at or below this, a lower bound binds nothing (OSQP's infinity)
+
+
+def row_capacity(count: int) -> int:
+    """The smallest cached row capacity that holds `count` rows (multiples of 256 beyond the table)."""
+    for b in ROW_BUCKETS:
+        if b >= count:
+            return b
+    return int(256 * np.ceil(count / 256))
+
+
+def binding_rows(A: np.ndarray, lo: np.ndarray, center: np.ndarray | None, radius: float) -> np.ndarray:
+    """(m,) bool: rows of A z >= lo (A (m, n), lo (m,)) that can bind for some z with |z - center|_inf <=
+    radius; without a finite radius every row with a finite bound."""
+    keep = lo > INACTIVE
+    if center is not None and np.isfinite(radius):
+        worst = A @ center - radius * np.abs(A).sum(1)  # smallest row value over the box
+        keep &= worst <= lo + 1e-9
+    return keep
+
+
+def pack(A: np.ndarray, lo: np.ndarray, price: np.ndarray, keep: np.ndarray, capacity: int
+         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The kept rows first, then zero rows (bound -inf, price 0) up to `capacity`."""
+    k = int(keep.sum())
+    if k > capacity:
+        raise ValueError(f"{k} rows do not fit a capacity of {capacity}")
+    A_p = np.zeros((capacity, A.shape[1]))
+    A_p[:k] = A[keep]
+    lo_p = np.full(capacity, -np.inf)
+    lo_p[:k] = lo[keep]
+    price_p = np.zeros(capacity)
+    price_p[:k] = price[keep]
+    return A_p, lo_p, price_p
