@@ -17,6 +17,7 @@ import scipy.sparse as sp
 from safety.kinematic_rows import ROWS_PER_STEP
 from safety.linearize import Layout, linearize
 from safety.prepare import Prepared
+from safety.row_packing import binding_rows, pack, row_capacity
 
 EXTEND = 30.0  # [m] straight extension beyond the raw path's end
 INF = osqp.constant("OSQP_INFTY")
@@ -44,10 +45,11 @@ def _at(pts: np.ndarray, s_path: np.ndarray, s: np.ndarray) -> tuple[np.ndarray,
 
 
 class PathProblem:
-    def __init__(self, layout: Layout, cfg, soft: bool):
+    def __init__(self, layout: Layout, cfg, soft: bool, rows: int | None = None):
+        """`rows`: linearised-row capacity (packed rows, safety.row_packing; default every layout row)."""
         T = layout.horizon
         self.T, self.soft = T, soft
-        self.m_lin = layout.sep_rows + 2 * layout.dir_rows + ROWS_PER_STEP * T
+        self.m_lin = layout.sep_rows + 2 * layout.dir_rows + ROWS_PER_STEP * T if rows is None else rows
         self.n_safety = layout.sep_rows + 2 * layout.dir_rows
         m = self.m_lin + T  # + trust region rows
         ns = self.m_lin if soft else 0
@@ -77,7 +79,8 @@ class PathProblem:
                           max_iter=cfg.osqp_max_iter if not soft else int(5 * cfg.osqp_max_iter),
                           polishing=False, verbose=False, warm_starting=True, eps_prim_inf=1e-4)
 
-    def solve(self, s_raw, A_s, l_s, center, radius):
+    def solve(self, s_raw, A_s, l_s, center, radius, price=None):
+        """`price` (m_lin,): slack price per row (soft problem; default the layout's)."""
         T = self.T
         q = -2.0 * self.H @ s_raw
         A_all = np.vstack([A_s, np.eye(T)])
@@ -86,7 +89,7 @@ class PathProblem:
         u = np.concatenate([np.full(self.m_lin, np.inf), center + r])
         Ax = A_all.T.reshape(-1)
         if self.soft:
-            q = np.concatenate([q, self.price])
+            q = np.concatenate([q, self.price if price is None else price])
             lo = np.concatenate([lo, np.zeros(self.ns)])
             u = np.concatenate([u, np.full(self.ns, np.inf)])
             Ax = np.concatenate([Ax, np.ones(2 * self.ns)])
@@ -104,6 +107,9 @@ def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_
         np.vstack([np.zeros((1, 2)), raw]), axis=0), axis=1))])
     s = s_raw.copy()
     out = []
+    n_safety = layout.sep_rows + 2 * layout.dir_rows
+    price = np.full(n_safety + ROWS_PER_STEP * T, cfg.slack_weight)
+    price[n_safety:] *= 100.0
     for it in range(rounds):
         z, tan = _at(pts, s_path, s)
         rows = linearize(prep, z, cfg, layout)
@@ -116,10 +122,14 @@ def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_
         radius = np.inf if it == 0 else 2.0
         res = None
         for soft in (False, True):
-            key = (layout, soft)
+            rad = radius if not soft else min(radius, 4.0)
+            keep = binding_rows(A_s, l_s, s, rad)  # only rows that can bind (same feasible set)
+            cap = row_capacity(int(keep.sum()))
+            A_p, l_p, price_p = pack(A_s, l_s, price, keep, cap)
+            key = (T, cap, soft)
             if key not in problems:
-                problems[key] = PathProblem(layout, cfg, soft)
-            res = problems[key].solve(s_raw, A_s, l_s, s, radius if not soft else min(radius, 4.0))
+                problems[key] = PathProblem(layout, cfg, soft, cap)
+            res = problems[key].solve(s_raw, A_p, l_p, s, rad, price_p)
             if res.info.status_val in (1, 2) or (soft and res.info.status_val == 7):
                 break
             res = None
