@@ -19,7 +19,7 @@ import numpy as np
 from safety.check import barrier_bound
 from safety.poses import STATIONARY, segments
 from safety.prepare import Prepared
-from safety.separation import box_separation, half_extent, point_separation
+from safety.separation import box_separation, half_extent, point_distance
 
 
 @dataclass(frozen=True)
@@ -107,14 +107,15 @@ def _consistent_axes(value: np.ndarray, axis: np.ndarray, axis0: np.ndarray) -> 
     v = value.reshape(A, -1)
     ax = axis.reshape(A, -1, 2).copy()
     ax0 = axis0.reshape(A, -1, 2)
-    for a in range(A):
-        last = None
-        for p in range(v.shape[1]):
-            flipped = last is not None and float(ax[a, p] @ last) < 0.0  # on the far side: passed through it
-            if v[a, p] >= 0.0 and not flipped:
-                last = ax[a, p]
-            else:
-                ax[a, p] = ax0[a, p] if last is None else last
+    last = np.zeros((A, 2))  # the last separated pose's axis per agent
+    seen = np.zeros(A, bool)  # whether there is one yet
+    for p in range(v.shape[1]):  # vectorised over agents; poses in order
+        flipped = seen & ((ax[:, p] * last).sum(1) < 0.0)  # on the far side: passed through it
+        clear = (v[:, p] >= 0.0) & ~flipped
+        held = np.where(seen[:, None], last, ax0[:, p])
+        ax[:, p] = np.where(clear[:, None], ax[:, p], held)
+        last = np.where(clear[:, None], ax[:, p], last)
+        seen |= clear
     return ax.reshape(axis.shape)
 
 
@@ -213,7 +214,7 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
     b_on = np.zeros((Cb, T, S), bool)
     mp = prep.boundaries
     if cfg.boundary and mp.count:
-        d, _ = point_separation(ctr[:, :, None], yaw[:, :, None], hl, hw, mp.points[None, None])  # (T, S, N)
+        d = point_distance(ctr[:, :, None], yaw[:, :, None], hl, hw, mp.points[None, None])  # (T, S, N)
         per, best = _segment_argmin(d, mp.element, mp.count)  # nearest point of each polyline (T, S, E)
         bound = barrier_bound(mp.h0[None, None, :], times[..., None], cfg)  # (T, S, E)
         rank = np.argsort(per - bound, axis=-1)[..., :Cb]  # (T, S, k)
@@ -235,7 +236,7 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
     dir_on = np.zeros((Cd, T), bool)
     dv = prep.dividers
     if cfg.direction and dv.count:
-        d, _ = point_separation(ctr[:, :, None], yaw[:, :, None], hl, hw, dv.points[None, None])  # (T, S, N)
+        d = point_distance(ctr[:, :, None], yaw[:, :, None], hl, hw, dv.points[None, None])  # (T, S, N)
         dmin = d.min(1)  # (T, N) over the interval's sub-steps
         bound = barrier_bound(prep.h0_direction if np.isfinite(prep.h0_direction) else 0.0,
                               np.arange(1, T + 1), cfg)

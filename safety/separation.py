@@ -53,3 +53,13 @@ def point_separation(ce: np.ndarray, ye: np.ndarray, hl: float, hw: float, q: np
     # local gradient of the distance w.r.t. q is (gx, gy); towards the ego = minus it, in the world frame
     wx, wy = c * gx - s * gy, s * gx + c * gy
     return dist, -np.stack([wx, wy], -1)
+
+
+def point_distance(ce: np.ndarray, ye: np.ndarray, hl: float, hw: float, q: np.ndarray) -> np.ndarray:
+    """The signed distance of `point_separation` alone (...) [m], without the direction (cheaper)."""
+    c, s = np.cos(ye), np.sin(ye)
+    d = q - ce
+    dx = np.abs(c * d[..., 0] + s * d[..., 1]) - hl
+    dy = np.abs(-s * d[..., 0] + c * d[..., 1]) - hw
+    out = np.hypot(np.maximum(dx, 0.0), np.maximum(dy, 0.0))
+    return np.where(out <= 1e-12, np.maximum(dx, dy), out)
