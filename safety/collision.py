@@ -29,6 +29,28 @@ def _signed_distance(a: fcl.CollisionObject, b: fcl.CollisionObject) -> float:
     return float(fcl.distance(a, b, fcl.DistanceRequest(), fcl.DistanceResult()))
 
 
+def _lower_bound(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes) -> np.ndarray:
+    """(A, P) [m] a lower bound of the box distance: the circle bound, raised to the separating-axis gap
+    where that is positive (the largest gap of the projections on the four edge normals never exceeds
+    the Euclidean distance of two separated rectangles). Only decides where fcl must run."""
+    r_ego = 0.5 * float(np.hypot(*ego_size))
+    r_ag = 0.5 * np.hypot(agent_sizes[:, 0], agent_sizes[:, 1])  # (A,)
+    d = agent_centers - ego_centers[None]  # (A, P, 2)
+    circle = np.linalg.norm(d, axis=-1) - r_ego - r_ag[:, None]
+    ce, se = np.cos(ego_yaws)[None], np.sin(ego_yaws)[None]  # (1, P)
+    ca, sa = np.cos(agent_yaws), np.sin(agent_yaws)  # (A, P)
+    el, ew = 0.5 * float(ego_size[0]), 0.5 * float(ego_size[1])
+    al, aw = 0.5 * agent_sizes[:, 0, None], 0.5 * agent_sizes[:, 1, None]  # (A, 1)
+    sat = np.full(circle.shape, -np.inf)
+    for ux, uy in ((ce, se), (-se, ce), (ca, sa), (-sa, ca)):  # the four edge normals
+        proj = np.abs(ux * d[..., 0] + uy * d[..., 1])
+        h_ego = el * np.abs(ux * ce + uy * se) + ew * np.abs(-ux * se + uy * ce)
+        h_ag = al * np.abs(ux * ca + uy * sa) + aw * np.abs(-ux * sa + uy * ca)
+        sat = np.maximum(sat, proj - h_ego - h_ag)
+    # a tiny margin keeps rounding from lifting the bound above the exact distance
+    return np.where(sat > 1e-6, np.maximum(circle, sat - 1e-6), circle)
+
+
 def pair_clearance(ego_centers: np.ndarray, ego_yaws: np.ndarray, ego_size: tuple[float, float],
                    agent_centers: np.ndarray, agent_yaws: np.ndarray, agent_sizes: np.ndarray,
                    exact_below: np.ndarray | float = np.inf) -> tuple[np.ndarray, np.ndarray]:
@@ -36,16 +58,14 @@ def pair_clearance(ego_centers: np.ndarray, ego_yaws: np.ndarray, ego_size: tupl
 
     ego_centers (P, 2) [m] box centres, ego_yaws (P,) [rad], ego_size (length, width) [m];
     agent_centers (A, P, 2), agent_yaws (A, P), agent_sizes (A, 2).
-    A circle bound gives a lower bound for every pair; fcl computes the exact value where that bound is
+    A circle / separating-axis bound gives a lower bound for every pair; fcl computes the exact value where that bound is
     below `exact_below` (broadcast to (A, P)). Returns (values (A, P) [m], exact (A, P) bool): where not
     exact, the value is a lower bound that is already >= exact_below.
     """
     A, P = agent_centers.shape[:2]
     if A == 0 or P == 0:
         return np.zeros((A, P)), np.ones((A, P), bool)
-    r_ego = 0.5 * float(np.hypot(*ego_size))
-    r_ag = 0.5 * np.hypot(agent_sizes[:, 0], agent_sizes[:, 1])  # (A,)
-    gap = np.linalg.norm(agent_centers - ego_centers[None], axis=-1) - r_ego - r_ag[:, None]
+    gap = _lower_bound(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes)
     need = gap < np.broadcast_to(exact_below, (A, P))
     values = gap.copy()
     if need.any():
