@@ -100,7 +100,7 @@ class _NLP:
         params = ca.vertcat(raw, ca.vec(a), o, hl, hw, rot, ca.vec(dd), dtan, ca.vec(uref), scal)
         self.g_fun = ca.Function("g", [z, params], [ca.vertcat(*g)])
         opts = {"expand": True, "print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
-                "ipopt.max_iter": cfg.nlp_max_iter, "ipopt.tol": 1e-7, "ipopt.acceptable_tol": 1e-5,
+                "ipopt.max_iter": cfg.nlp_max_iter, "ipopt.tol": 1e-6, "ipopt.acceptable_tol": 1e-5,
                 "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-4}
         self.solver = ca.nlpsol("safety_nlp", "ipopt",
                                 {"x": ca.vertcat(z, s), "p": params, "f": f, "g": ca.vertcat(*g) + s}, opts)
@@ -141,7 +141,9 @@ class NLPBackend:
             s0 = np.where(on, np.maximum(buf - g0, 0.0), 0.0)
             x0 = np.concatenate([plan.reshape(-1), s0])
             lbx = np.concatenate([np.full(2 * T, -np.inf), np.zeros(nlp.m)])
-            res = nlp.solver(x0=x0, p=par, lbg=lbg, ubg=np.inf, lbx=lbx, ubx=np.inf)
+            # rows without an obstacle: their slack is fixed at 0 (IPOPT then drops it from the problem)
+            ubx = np.concatenate([np.full(2 * T, np.inf), np.where(on, np.inf, 0.0)])
+            res = nlp.solver(x0=x0, p=par, lbg=lbg, ubg=np.inf, lbx=lbx, ubx=ubx)
             stats = nlp.solver.stats()
             iterations += int(stats.get("iter_count", 0))
             x = np.asarray(res["x"]).reshape(-1)

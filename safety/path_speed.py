@@ -21,6 +21,7 @@ from safety.row_packing import binding_rows, pack, row_capacity
 
 EXTEND = 30.0  # [m] straight extension beyond the raw path's end
 INF = osqp.constant("OSQP_INFTY")
+SOFT_ITER_FACTOR = 5  # the soft problem gets this many times osqp_max_iter (unfinished = still a candidate)
 
 
 def _path(plan: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -76,7 +77,7 @@ class PathProblem:
         self.solver = osqp.OSQP()
         self.solver.setup(P, np.zeros(T + ns), A, np.full(m + ns, -np.inf), np.full(m + ns, np.inf),
                           eps_abs=1e-4 if not soft else 1e-3, eps_rel=1e-4 if not soft else 1e-3,
-                          max_iter=cfg.osqp_max_iter if not soft else int(5 * cfg.osqp_max_iter),
+                          max_iter=cfg.osqp_max_iter if not soft else int(SOFT_ITER_FACTOR * cfg.osqp_max_iter),
                           polishing=False, verbose=False, warm_starting=True, eps_prim_inf=1e-4)
 
     def solve(self, s_raw, A_s, l_s, center, radius, price=None):

@@ -24,6 +24,7 @@ from safety.prepare import Prepared
 from safety.row_packing import binding_rows, pack, row_capacity
 from safety.separation import half_extent
 
+SOFT_ITER_FACTOR = 5  # the soft problem gets this many times osqp_max_iter (unfinished = still a candidate)
 INF = osqp.constant("OSQP_INFTY")  # OSQP reads bounds beyond this as infinite; finite huge ones hurt its scaling
 OK_STATUS = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
 # the soft problem always has a solution; an unfinished one is still a candidate (the verifier decides)
@@ -115,7 +116,7 @@ class _Problem:
         self.solver.setup(self.P, np.zeros(nz + ns), self.A, np.full(m + ns, -np.inf), np.full(m + ns, np.inf),
                           eps_abs=cfg.osqp_eps if not soft else max(cfg.osqp_eps, 1e-3),
                           eps_rel=cfg.osqp_eps if not soft else max(cfg.osqp_eps, 1e-3),
-                          max_iter=cfg.osqp_max_iter if not soft else int(5 * cfg.osqp_max_iter), eps_prim_inf=1e-4,
+                          max_iter=cfg.osqp_max_iter if not soft else int(SOFT_ITER_FACTOR * cfg.osqp_max_iter), eps_prim_inf=1e-4,
                           polishing=False, verbose=False, warm_starting=True, check_termination=5)
 
     def solve(self, raw: np.ndarray, A_z: np.ndarray, l_rows: np.ndarray, center: np.ndarray | None = None,
