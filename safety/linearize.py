@@ -172,15 +172,19 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
             infl, infl_ax = box_separation(ect, eyw, hl + cfg.agent_front_margin, hw + cfg.agent_side_margin,
                                            ac, ay, ahl, ahw)
             ihl, ihw, irot = hl + cfg.agent_front_margin, hw + cfg.agent_side_margin, True
-        c0 = np.broadcast_to(np.array([ego.rear_axle_to_center, 0.0]), ac.shape)
-        zero = np.zeros(ay.shape)
-        _, real_ax0 = box_separation(c0, zero, hl, hw, ac, ay, ahl, ahw)
-        if cfg.agent_rule == "centre":
-            _, infl_ax0 = box_separation(c0, zero, cfg.agent_front_margin, cfg.agent_side_margin, ac, zero,
-                                         0.0 * ahl, 0.0 * ahw)
-        else:
-            _, infl_ax0 = box_separation(c0, zero, hl + cfg.agent_front_margin, hw + cfg.agent_side_margin,
-                                         ac, ay, ahl, ahw)
+        key = ("t0_axes", layout.substeps, cfg.agent_rule, cfg.agent_front_margin, cfg.agent_side_margin)
+        if key not in prep.cache:  # the axes separating the ego standing at t0: the same for every iterate
+            c0 = np.broadcast_to(np.array([ego.rear_axle_to_center, 0.0]), ac.shape)
+            zero = np.zeros(ay.shape)
+            _, r_ax0 = box_separation(c0, zero, hl, hw, ac, ay, ahl, ahw)
+            if cfg.agent_rule == "centre":
+                _, i_ax0 = box_separation(c0, zero, cfg.agent_front_margin, cfg.agent_side_margin, ac, zero,
+                                          0.0 * ahl, 0.0 * ahw)
+            else:
+                _, i_ax0 = box_separation(c0, zero, hl + cfg.agent_front_margin, hw + cfg.agent_side_margin,
+                                          ac, ay, ahl, ahw)
+            prep.cache[key] = (r_ax0, i_ax0)
+        real_ax0, infl_ax0 = prep.cache[key]
         real_ax = _consistent_axes(real, real_ax, real_ax0)
         infl_ax = _consistent_axes(infl, infl_ax, infl_ax0)
         real = _along(real_ax, ect, eyw, hl, hw, ac, ay, ahl, ahw)

@@ -9,7 +9,7 @@ spacing^2 / (8 * distance) (3 cm at 1 m for 0.5 m), which the solver buffer (4 c
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -37,6 +37,7 @@ class Prepared:
     boundaries: MapPoints
     dividers: MapPoints
     h0_direction: float  # t0 heading margin [rad] (inf where no divider is near)
+    cache: dict = field(default_factory=dict, compare=False, repr=False)  # plan-independent values, per scene
 
 
 def _resample(points: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
