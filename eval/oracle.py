@@ -10,7 +10,6 @@ which separates the filter's own effect from perception errors.
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Iterator
 from pathlib import Path
@@ -18,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from eval.jsonl import json_lines
 from vad.conventions import DETECTION_CLASSES, MAP_CLASS_NAMES, Box
 from vad.data.manifest import RecordStore
 from vad.data.record import SceneRecord
@@ -80,20 +80,11 @@ def oracle_line(pred_line: dict[str, Any], record: SceneRecord) -> dict[str, Any
 
 
 def _pred_lines(path: Path) -> Iterator[tuple[int, dict[str, Any]]]:
-    with path.open("r", encoding="utf-8") as f:
-        for n, text in enumerate(f, start=1):
-            if not text.strip():
-                continue
-            try:
-                d = json.loads(text)
-            except json.JSONDecodeError as e:
-                raise ValueError(f"{path}:{n}: not valid JSON ({e})") from e
-            if not isinstance(d, dict):
-                raise ValueError(f"{path}:{n}: expected a JSON object")
-            for key in ("token", "plan", "ego"):
-                if key not in d:
-                    raise ValueError(f"{path}:{n}: field '{key}' missing")
-            yield n, d
+    for n, d in json_lines(path):
+        for key in ("token", "plan", "ego"):
+            if key not in d:
+                raise ValueError(f"{path}:{n}: field '{key}' missing")
+        yield n, d
 
 
 def write_oracle_scenes(

@@ -11,10 +11,10 @@ import sys
 import time
 from pathlib import Path
 
+import data_tiny_nuscenes as tiny
 import pytest
 import torch
 
-import data_tiny_nuscenes as tiny
 from vad.config import resolve_config
 from vad.data.convert import convert_dataset
 from vad.train.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
@@ -132,7 +132,7 @@ def test_bad_inputs_give_clear_errors(records, tmp_path):
 
 def test_resolved_config_is_saved(records, tmp_path):
     cfg = resolve_config([REPO / "configs/nano.toml"], SMALL)
-    from vad.train.trainer import config_mismatch
     from vad.config import config_to_dict
+    from vad.train.trainer import config_mismatch
 
     assert config_mismatch(config_to_dict(cfg), config_to_dict(cfg)) == []

@@ -9,7 +9,6 @@ its lines' `backend` field. Every reader error names the file, the line and the 
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -17,6 +16,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from eval.jsonl import json_lines as read_json_lines
 
 
 class SourceError(ValueError):
@@ -84,20 +85,8 @@ class FilteredSource:
         return list(self.plans)
 
 
-def _json_lines(path: Path) -> Iterator[tuple[int, dict[str, Any]]]:
-    if not path.is_file():
-        raise SourceError(f"{path}: no such file")
-    with path.open("r", encoding="utf-8") as f:
-        for n, text in enumerate(f, start=1):
-            if not text.strip():
-                continue
-            try:
-                d = json.loads(text)
-            except json.JSONDecodeError as e:
-                raise SourceError(f"{path}:{n}: not valid JSON ({e})") from e
-            if not isinstance(d, dict):
-                raise SourceError(f"{path}:{n}: expected a JSON object")
-            yield n, d
+def json_lines(path: Path) -> Iterator[tuple[int, dict[str, Any]]]:
+    return read_json_lines(path, SourceError)
 
 
 def _field(d: dict, key: str, where: str) -> Any:
@@ -122,7 +111,7 @@ def read_predictions(spec: SourceSpec, label: str) -> PredictionsSource:
     """Read a predictions file; each line needs `token`, `plan` (T, 2) finite, `ego.speed`, `command`."""
     lines: dict[str, dict[str, Any]] = {}
     plans: dict[str, np.ndarray] = {}
-    for n, d in _json_lines(spec.path):
+    for n, d in json_lines(spec.path):
         where = f"{spec.path}:{n}"
         token = str(_field(d, "token", where))
         if token in lines:
@@ -147,7 +136,7 @@ def read_filtered(spec: SourceSpec) -> FilteredSource:
     """Read a `vad filter` output; the label defaults to "filtered (<backend>)"."""
     plans: dict[str, FilteredPlan] = {}
     backends: set[str] = set()
-    for n, d in _json_lines(spec.path):
+    for n, d in json_lines(spec.path):
         where = f"{spec.path}:{n}"
         token = str(_field(d, "token", where))
         if token in plans:

@@ -60,7 +60,7 @@ def _coerce(value: Any, tp: Any, key: str, origin: str) -> Any:
         if org is tuple and args:
             if len(args) != len(value):
                 raise ConfigError(f"{origin}: '{key}' expects {len(args)} items, got {len(value)}")
-            return tuple(_coerce(v, a, f"{key}[{i}]", origin) for i, (v, a) in enumerate(zip(value, args)))
+            return tuple(_coerce(v, a, f"{key}[{i}]", origin) for i, (v, a) in enumerate(zip(value, args, strict=True)))
         inner = args[0] if args else Any
         return tuple(_coerce(v, inner, f"{key}[{i}]", origin) for i, v in enumerate(value))
     if tp is bool:
