@@ -95,6 +95,9 @@ class PathProblem:
             u = np.concatenate([u, np.full(self.ns, np.inf)])
             Ax = np.concatenate([Ax, np.ones(2 * self.ns)])
         self.solver.update(q=q, l=lo, u=u, Ax=Ax)
+        # warm start at the iterate with zero duals (rows are packed anew; no dependence on earlier scenes)
+        x0 = np.concatenate([center, np.zeros(self.ns)]) if self.soft else center
+        self.solver.warm_start(x=x0, y=np.zeros(self.m + self.ns))
         return self.solver.solve(raise_error=False)
 
 

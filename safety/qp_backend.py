@@ -24,7 +24,6 @@ from safety.prepare import Prepared
 from safety.row_packing import binding_rows, pack, row_capacity
 from safety.separation import half_extent
 
-SOFT_ROUNDS = 2  # consecutive minimum-violation rounds before the 2-D rounds stop
 SOFT_ITER_FACTOR = 5  # the soft problem gets this many times osqp_max_iter (unfinished = still a candidate)
 INF = osqp.constant("OSQP_INFTY")  # OSQP reads bounds beyond this as infinite; finite huge ones hurt its scaling
 OK_STATUS = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
@@ -138,6 +137,11 @@ class _Problem:
             u = np.concatenate([u, np.full(ns, np.inf)])
             Ax = np.concatenate([Ax, np.ones(2 * ns)])
         self.solver.update(q=q, l=lo, u=u, Ax=Ax)
+        # warm start at the iterate with zero duals: the rows are packed anew each round (the previous
+        # duals belong to other rows, often of another scene), and the result no longer depends on
+        # which scenes this structure solved before
+        x0 = np.concatenate([c, np.zeros(self.n_safe)]) if self.soft else c
+        self.solver.warm_start(x=x0, y=np.zeros(self.m + (self.n_safe if self.soft else 0)))
         return self.solver.solve(raise_error=False)
 
 
@@ -184,7 +188,7 @@ class QPBackend:
         T = len(raw)
         layout = layout_for(T, prep, cfg)
         plan = raw.copy() if start is None else np.asarray(start, np.float64).copy()
-        soft, max_slack, it, soft_run = False, 0.0, 0, 0
+        soft, max_slack, it = False, 0.0, 0
         feasible: list[np.ndarray] = []
         for it in range(1, cfg.sqp_iterations + 1):
             rows = linearize(prep, plan, cfg, layout)
@@ -208,9 +212,8 @@ class QPBackend:
             plan = new
             if not soft:
                 feasible.append(new)
-            soft_run = soft_run + 1 if soft else 0
-            if step < 1e-3 or soft_run >= SOFT_ROUNDS:  # converged, or still infeasible: the re-timed
-                break  # path is the usual resolution then, and further minimum-violation rounds rarely help
+            if step < 1e-3:
+                break
         earlier = [p for p in reversed(feasible[:-1] if not soft else feasible)]
         if soft or not feasible:  # the 2-D rounds ended without a feasible point: also re-time the raw path
             earlier = retime_along_path(prep, cfg, layout, self._path_problems, constraint_rows) + earlier
