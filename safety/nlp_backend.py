@@ -23,6 +23,7 @@ from safety.prepare import Prepared
 from safety.qp_backend import QPBackend, layout_for
 
 DELTA = 0.1  # [m] heading regularisation
+FAR_ROW = 4.0  # [m] separation rows this clear at the warm start are left out of the IPOPT round
 EPS = 1e-6
 
 
@@ -135,7 +136,10 @@ class NLPBackend:
             rows = linearize(prep, plan, cfg, layout)
             par = nlp.params(raw, rows, inp)
             g0 = np.asarray(nlp.g_fun(plan.reshape(-1), par)).reshape(-1)
-            on = np.concatenate([rows.sep_on, rows.dir_on, rows.dir_on, np.full(nlp.n_kin, cfg.kinematics)])
+            # separation rows already FAR_ROW clear at the warm start cannot bind near it: left out (the
+            # next outer round re-chooses them around the NLP's own solution; the verifier checks all)
+            sep_on = rows.sep_on & (g0[:nlp.R] <= FAR_ROW)
+            on = np.concatenate([sep_on, rows.dir_on, rows.dir_on, np.full(nlp.n_kin, cfg.kinematics)])
             buf = np.concatenate([np.full(nlp.R, 0.0), np.zeros(2 * nlp.D), np.full(nlp.n_kin, cfg.solver_buffer)])
             lbg = np.where(on, buf, -np.inf)
             s0 = np.where(on, np.maximum(buf - g0, 0.0), 0.0)
