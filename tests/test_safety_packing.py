@@ -1,0 +1,74 @@
+"""Row packing for OSQP and the verifier's separating-axis broad phase: exact, never optimistic."""
+
+import numpy as np
+import pytest
+
+from safety.collision import _lower_bound, pair_clearance
+from safety.row_packing import binding_rows, pack, row_capacity
+
+
+def test_row_capacity_rounds_up_and_grows():
+    assert row_capacity(0) == 16
+    assert row_capacity(17) == 32
+    assert row_capacity(1024) == 1024
+    assert row_capacity(1025) == 1280
+    with pytest.raises(ValueError, match="do not fit"):
+        pack(np.ones((3, 2)), np.zeros(3), np.ones(3), np.ones(3, bool), 2)
+
+
+def test_dropped_rows_cannot_bind_anywhere_in_the_box():
+    rng = np.random.default_rng(0)
+    A = rng.normal(size=(200, 4))
+    c = rng.normal(size=4)
+    lo = A @ c - rng.uniform(-1.0, 8.0, 200)
+    lo[::7] = -np.inf  # slots without an obstacle
+    keep = binding_rows(A, lo, c, 1.0)
+    assert not keep[::7].any()
+    z = c + rng.uniform(-1.0, 1.0, size=(5000, 4))  # points of the trust-region box
+    drop = ~keep & np.isfinite(lo)
+    assert (A[drop] @ z.T >= lo[drop, None]).all()  # every dropped row holds on the whole box
+    # a kept row is violated somewhere in the box (at its worst corner)
+    worst = c[None] - np.sign(A[keep])  # the box corner minimising each kept row
+    assert ((A[keep] * worst).sum(1) <= lo[keep] + 1e-9).all()
+
+
+def test_packed_qp_has_the_full_qps_solution():
+    import osqp
+    import scipy.sparse as sp
+
+    rng = np.random.default_rng(1)
+    n, m = 6, 80
+    A = rng.normal(size=(m, n))
+    c = np.zeros(n)
+    lo = A @ c + rng.uniform(-6.0, 0.5, m)
+    r = 1.0
+    target = rng.normal(size=n) * 3
+
+    def solve(A_, lo_):
+        A_all = sp.csc_matrix(np.vstack([A_, np.eye(n)]))
+        s = osqp.OSQP()
+        s.setup(sp.csc_matrix(2 * np.eye(n)), -2 * target, A_all, np.concatenate([lo_, c - r]),
+                np.concatenate([np.full(len(lo_), np.inf), c + r]), eps_abs=1e-8, eps_rel=1e-8, max_iter=20000,
+                polishing=True, verbose=False)
+        return s.solve(raise_error=False).x
+
+    keep = binding_rows(A, lo, c, r)
+    assert keep.sum() < m  # something was dropped
+    A_p, lo_p, _ = pack(A, lo, np.ones(m), keep, row_capacity(int(keep.sum())))
+    assert np.allclose(solve(A, lo), solve(A_p, lo_p), atol=1e-5)
+
+
+def test_separating_axis_bound_never_exceeds_the_fcl_clearance():
+    rng = np.random.default_rng(2)
+    P, A = 30, 12
+    ec = rng.uniform(-8, 8, (P, 2))
+    ey = rng.uniform(-np.pi, np.pi, P)
+    ac = rng.uniform(-8, 8, (A, P, 2))
+    ay = rng.uniform(-np.pi, np.pi, (A, P))
+    sz = rng.uniform(0.5, 6.0, (A, 2))
+    lb = _lower_bound(ec, ey, (4.084, 1.85), ac, ay, sz)
+    exact, _ = pair_clearance(ec, ey, (4.084, 1.85), ac, ay, sz, exact_below=np.inf)
+    assert (lb <= exact + 1e-9).all()
+    r_ego = 0.5 * np.hypot(4.084, 1.85)
+    circle = np.linalg.norm(ac - ec[None], axis=-1) - r_ego - 0.5 * np.hypot(sz[:, 0], sz[:, 1])[:, None]
+    assert (lb > circle + 0.1).any()  # tighter than the circle bound somewhere
