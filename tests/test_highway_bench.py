@@ -15,7 +15,7 @@ def test_intersection_episode_is_reproducible_and_the_filter_is_counted():
 
     a = run_episode("intersection", 3, "constant_velocity", "qp", seconds=3.0)
     b = run_episode("intersection", 3, "constant_velocity", "qp", seconds=3.0)
-    timing = {"filter_ms_median"}  # wall time differs between runs; everything else must not
+    timing = {"filter_ms_median", "filter_ms_p99"}  # wall time differs between runs; everything else must not
     assert {k: v for k, v in a.items() if k not in timing} == {k: v for k, v in b.items() if k not in timing}
     assert a["replans"] == 6 and sum(a["filter_status_counts"].values()) == 6
     assert 0.0 <= a["intervention_rate"] <= 1.0 and a["progress_m"] > 5.0

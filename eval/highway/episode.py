@@ -19,6 +19,7 @@ from eval.highway.route import RouteLanes
 from eval.highway.scene import filter_input
 from vad.conventions import DT
 from vad.sim.bicycle import BicycleState
+from vad.sim.filter_tally import FilterTally
 from vad.sim.scene_view import ego_to_world
 from vad.sim.tracker import control
 
@@ -50,9 +51,7 @@ def run_episode(scenario: str, seed: int, planner: str = "idm", backend: str = "
         acc_range = u.action_type.acceleration_range
         steer_range = u.action_type.steering_range
         steps = int(round((seconds or DURATION_S[scenario]) * POLICY_HZ))
-        statuses: dict[str, int] = {}
-        solve_ms: list[float] = []
-        interventions = replans = 0
+        tally = FilterTally()
         crashed = arrived = False
         speeds = []
         origin, plan_w, age = None, None, 0.0
@@ -62,15 +61,7 @@ def run_episode(scenario: str, seed: int, planner: str = "idm", backend: str = "
                 others = [v for v in u.road.vehicles if v is not ego]
                 raw = (idm_plan(route, ego, others, DESIRED_SPEED[scenario]) if planner == "idm"
                        else constant_velocity_plan(ego))
-                plan = raw
-                if flt is not None:
-                    res = flt.filter(filter_input(env, raw, with_map=scenario == "highway"))
-                    statuses[res.status.value] = statuses.get(res.status.value, 0) + 1
-                    solve_ms.append(float(res.solve_ms))
-                    interventions += int(res.intervened)
-                    if res.trajectory.shape[0] == raw.shape[0] and np.all(np.isfinite(res.trajectory)):
-                        plan = np.asarray(res.trajectory)[:, :2]
-                replans += 1
+                plan = tally.plan(flt, lambda: filter_input(env, raw, with_map=scenario == "highway"), raw)  # noqa: B023
                 ex, ey, eh = float(ego.position[0]), float(ego.position[1]), float(ego.heading)
                 origin, plan_w, age = np.array([ex, ey]), ego_to_world(plan, ex, ey, eh), 0.0
             state = BicycleState(float(ego.position[0]), float(ego.position[1]), float(ego.heading), float(ego.speed))
@@ -93,7 +84,5 @@ def run_episode(scenario: str, seed: int, planner: str = "idm", backend: str = "
         "scenario": scenario, "seed": seed, "planner": planner, "filter": backend,
         "crashed": crashed, "arrived": arrived if scenario == "intersection" else None,
         "progress_m": float(s_end - s_start), "mean_speed": float(np.mean(speeds)) if speeds else 0.0,
-        "steps": k + 1, "replans": replans, "filter_status_counts": statuses,
-        "intervention_rate": (interventions / replans) if flt is not None and replans else None,
-        "filter_ms_median": float(np.median(solve_ms)) if solve_ms else None,
+        "steps": k + 1, **tally.summary(flt is not None),
     }

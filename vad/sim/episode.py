@@ -17,6 +17,7 @@ import numpy as np
 
 from vad.conventions import DT
 from vad.sim.bicycle import BicycleState, step
+from vad.sim.filter_tally import FilterTally
 from vad.sim.infractions import InfractionChecker
 from vad.sim.planners import PLANNERS, make_planner
 from vad.sim.scene_view import ego_to_world, filter_input, map_lines, scene_view
@@ -93,10 +94,7 @@ def run_episode(
     s0 = float(traffic.s[traffic.ego])
     lines, labels = map_lines(scene.tile)
     checker = InfractionChecker(scene.tile)
-    statuses: dict[str, int] = {}
-    solve_ms: list[float] = []
-    interventions = 0
-    replans = 0
+    tally = FilterTally()
     frames: list[dict[str, Any]] = []
     origin, plan_w, age = np.array([x, y]), None, 0.0
     accel, yaw_rate = 0.0, 0.0
@@ -104,15 +102,7 @@ def run_episode(
         if k % REPLAN_EVERY == 0:
             view = scene_view(traffic, lines, labels, accel, yaw_rate)
             raw = plan_fn(traffic, view)
-            plan = raw
-            if flt is not None:
-                res = flt.filter(filter_input(view, raw, token=f"ep{episode}_t{k}"))
-                statuses[res.status.value] = statuses.get(res.status.value, 0) + 1
-                solve_ms.append(float(res.solve_ms))
-                interventions += int(res.intervened)
-                if res.trajectory.shape[0] == raw.shape[0] and np.all(np.isfinite(res.trajectory)):
-                    plan = np.asarray(res.trajectory)[:, :2]
-            replans += 1
+            plan = tally.plan(flt, lambda: filter_input(view, raw, token=f"ep{episode}_t{k}"), raw)  # noqa: B023
             origin = np.array([state.x, state.y])
             plan_w = ego_to_world(plan, state.x, state.y, state.yaw)
             age = 0.0
@@ -147,11 +137,7 @@ def run_episode(
         "offroad_share": log.offroad_steps / max(log.steps, 1),
         "offroad_distance_m": log.offroad_distance,
         "red_line_infractions": len(log.red_lines),
-        "replans": replans,
-        "filter_status_counts": statuses,
-        "intervention_rate": (interventions / replans) if flt is not None and replans else None,
-        "filter_ms_median": float(np.median(solve_ms)) if solve_ms else None,
-        "filter_ms_p99": float(np.percentile(solve_ms, 99)) if solve_ms else None,
+        **tally.summary(flt is not None),
         "final_speed": state.v,
     }
     info = {"location": scene.location, "tile": scene.tile.kind, "route": scene.route,
