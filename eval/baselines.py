@@ -14,7 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from vad.conventions import DT, EGO_LENGTH, EGO_REAR_AXLE_TO_CENTER, EGO_WIDTH, T_FUTURE
+from vad.conventions import DT, T_FUTURE
+from vad.infer.export import ego_state
 
 PLANNERS = ("constant_velocity", "constant_turn_rate")
 
@@ -65,15 +66,12 @@ def plan_of(planner: str, history: np.ndarray, mask: np.ndarray) -> np.ndarray:
 def baseline_line(record: Any, planner: str) -> dict[str, Any]:
     """One predictions-file line for a scene record (vad.data.record.SceneRecord)."""
     plan = plan_of(planner, record.ego_history, record.ego_history_mask)
-    vx, vy, ax, ay, yaw_rate = (float(v) for v in record.ego_status)
     return {
         "token": record.sample_token,
         "scene_token": record.scene_token,
         "dt": DT,
         "command": int(record.command),
-        "ego": {"speed": float(np.hypot(vx, vy)), "accel": ax, "yaw_rate": yaw_rate, "velocity": [vx, vy],
-                "acceleration": [ax, ay], "length": EGO_LENGTH, "width": EGO_WIDTH,
-                "rear_axle_to_center": EGO_REAR_AXLE_TO_CENTER},
+        "ego": ego_state(record.ego_status),
         "plan": np.round(plan, 4).tolist(),
         "plans": {},
         "agents": [],
