@@ -139,24 +139,32 @@ def _map_lines(inp, label: int, cfg) -> list:
         if lab == label and s >= cfg.map_score_threshold])
 
 
-def _near(lines: list, bbox: np.ndarray, dist: float) -> np.ndarray:
-    """Lines whose bounding box comes within `dist` of bbox (xmin, ymin, xmax, ymax)."""
-    if not lines:
-        return np.zeros(0, object)
-    arr = np.asarray(lines, dtype=object)
-    b = shapely.bounds(arr)  # (L, 4)
-    keep = ((b[:, 0] <= bbox[2] + dist) & (b[:, 2] >= bbox[0] - dist)
+def _line_array(inp, label: int, cfg) -> tuple[np.ndarray, np.ndarray]:
+    """The scene's lines of a class as an object array and their bounds (L, 4), once per scene."""
+    def make():
+        arr = np.asarray(_map_lines(inp, label, cfg), dtype=object)
+        return arr, (shapely.bounds(arr) if len(arr) else np.zeros((0, 4)))
+    return _cached(inp, ("line_array", label, cfg.map_score_threshold), make)
+
+
+def _near(bounds: np.ndarray, bbox: np.ndarray, dist: float) -> np.ndarray:
+    """(L,) bool: lines whose bounding box (L, 4) comes within `dist` of bbox (xmin, ymin, xmax, ymax)."""
+    b = bounds
+    return ((b[:, 0] <= bbox[2] + dist) & (b[:, 2] >= bbox[0] - dist)
             & (b[:, 1] <= bbox[3] + dist) & (b[:, 3] >= bbox[1] - dist))
-    return arr[keep]
 
 
 def _boundary(inp, cfg, polys, bbox, poly0, path, times, failures, short_out) -> tuple[float, float]:
     reach = cfg.boundary_margin + cfg.prefilter_distance
-    lines = _near(_map_lines(inp, BOUNDARY, cfg), bbox, reach)
-    if len(lines) == 0:
+    all_lines, bounds = _line_array(inp, BOUNDARY, cfg)
+    near = _near(bounds, bbox, reach)
+    if not near.any():
         return math.inf, math.inf
+    lines = all_lines[near]
     dist = shapely.distance(lines[:, None], polys[None, :]) - cfg.boundary_margin  # (B, P)
-    h0 = shapely.distance(lines, poly0) - cfg.boundary_margin  # (B,)
+    h0_all = _cached(inp, ("boundary_h0", BOUNDARY, cfg.map_score_threshold, cfg.boundary_margin),
+                     lambda: shapely.distance(all_lines, poly0) - cfg.boundary_margin)  # plan-independent
+    h0 = h0_all[near]  # (B,)
     crossed = shapely.crosses(lines, path) | shapely.intersects(lines, path)
     dist[crossed] = np.minimum(dist[crossed], -cfg.boundary_margin)
     bound = barrier_bound(h0[:, None], times[None], cfg)
@@ -191,11 +199,15 @@ def _heading_margin(polys, yaws, lines, cfg) -> np.ndarray:
 
 
 def _direction(inp, cfg, polys, bbox, yaws, poly0, times, failures, short_out) -> tuple[float, float]:
-    lines = _near(_map_lines(inp, DIVIDER, cfg), bbox, cfg.divider_radius)
-    if len(lines) == 0:
+    all_lines, bounds = _line_array(inp, DIVIDER, cfg)
+    near = _near(bounds, bbox, cfg.divider_radius)
+    if not near.any():
         return math.inf, math.inf
-    m = _heading_margin(polys, yaws, lines, cfg)
-    h0 = float(_heading_margin(np.asarray([poly0]), np.zeros(1), lines, cfg)[0])
+    m = _heading_margin(polys, yaws, all_lines[near], cfg)
+    # plan-independent: every divider within the radius of the t0 footprint is among the near ones (the
+    # joint bbox holds the t0 footprint's), so the t0 margin over all dividers is the same
+    h0 = _cached(inp, ("direction_h0", cfg.map_score_threshold, cfg.divider_radius, cfg.max_heading_error),
+                 lambda: float(_heading_margin(np.asarray([poly0]), np.zeros(1), all_lines, cfg)[0]))
     bound = barrier_bound(h0, times, cfg)
     short = m < bound - cfg.tolerance
     if short.any():
@@ -222,7 +234,7 @@ def verify(inp: FilterInput, plan: np.ndarray, cfg, tracks: Tracks | None = None
     agent_s: list[float] = []
     am, am0, cm, cm0 = _agents(inp, cfg, tracks, pos, yaws, times, agent_f, agent_s)
     polys, bbox = _footprints(pos.reshape(P, 2), yaws.reshape(P), inp.ego)
-    poly0, bbox0 = _footprints(np.zeros((1, 2)), np.zeros(1), inp.ego)
+    poly0, bbox0 = _cached(inp, ("t0_footprint",), lambda: _footprints(np.zeros((1, 2)), np.zeros(1), inp.ego))
     poly0 = poly0[0]
     bbox = np.concatenate([np.minimum(bbox[:2], bbox0[:2]), np.maximum(bbox[2:], bbox0[2:])])
     path = _line(np.vstack([np.zeros((1, 2)), plan]))

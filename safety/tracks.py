@@ -31,43 +31,43 @@ class Tracks:
 
 
 def agent_tracks(inp: FilterInput, cfg) -> Tracks:
-    """`cfg`: a FilterConfig (score / mode thresholds, multimodal, static_motion)."""
+    """`cfg`: a FilterConfig (score / mode thresholds, multimodal, static_motion). Tracks are ordered by
+    agent, then by mode; vectorised over agents and modes (the filter builds them once per plan)."""
     T = inp.horizon
-    centers, yaws, sizes, agent, prob = [], [], [], [], []
-    boxes = np.asarray(inp.agent_boxes, np.float64)
+    boxes = np.asarray(inp.agent_boxes, np.float64).reshape(-1, 5)
+    n = len(boxes)
+    scores = np.asarray(inp.agent_scores, np.float64).reshape(n)
     mask = np.asarray(inp.mode_mask, bool)
-    for i in range(inp.num_agents):
-        if inp.agent_scores[i] < cfg.agent_score_threshold:
-            continue
-        box = boxes[i]
-        modes = np.flatnonzero(mask[i]) if mask.ndim == 2 and mask.shape[1] else np.zeros(0, int)
-        if len(modes) == 0:
-            paths, probs = [np.repeat(box[None, :2], T, 0)], [1.0]
-        else:
-            p = inp.mode_probs[i, modes]
-            if cfg.multimodal:
-                keep = modes[(p >= cfg.mode_prob_threshold) | (p == p.max())]
-            else:
-                keep = modes[[int(np.argmax(p))]]
-            paths = [inp.mode_trajs[i, k] for k in keep]
-            probs = [float(inp.mode_probs[i, k]) for k in keep]
-        for path, pr in zip(paths, probs, strict=True):
-            c = np.vstack([box[None, :2], np.asarray(path, np.float64)])  # (T+1, 2)
-            y = np.empty(T + 1)
-            y[0] = box[4]
-            d = np.diff(c, axis=0)
-            moving = np.linalg.norm(d, axis=1) >= cfg.static_motion
-            ang = np.arctan2(d[:, 1], d[:, 0])
-            for t in range(T):
-                y[t + 1] = ang[t] if moving[t] else y[t]
-            centers.append(c)
-            yaws.append(y)
-            sizes.append(box[2:4])
-            agent.append(i)
-            prob.append(pr)
-    if not centers:
+    K = mask.shape[1] if mask.ndim == 2 and n else 0
+    mask = mask.reshape(n, K)
+    probs = np.asarray(inp.mode_probs, np.float64).reshape(n, K) if K else np.zeros((n, 0))
+    p = np.where(mask, probs, -np.inf)
+    if cfg.multimodal:
+        pick = mask & ((p >= cfg.mode_prob_threshold) | (p == p.max(1, initial=-np.inf)[:, None]))
+    else:
+        pick = np.zeros((n, K), bool)
+        if K:
+            pick[np.arange(n), np.argmax(p, axis=1)] = True  # the first most probable mode
+            pick &= mask
+    # column K: the agent's box standing still, for agents without any mode
+    sel = np.hstack([pick, ~mask.any(1, keepdims=True)]) & (scores >= cfg.agent_score_threshold)[:, None]
+    agent, mode = np.nonzero(sel)  # agent-major, modes in order
+    A = len(agent)
+    if A == 0:
         return Tracks(np.zeros((0, T + 1, 2)), np.zeros((0, T + 1)), np.zeros((0, 2)), np.zeros(0, int), np.zeros(0))
-    return Tracks(np.stack(centers), np.stack(yaws), np.stack(sizes), np.asarray(agent), np.asarray(prob))
+    centers = np.repeat(boxes[agent, None, :2], T + 1, axis=1)  # (A, T+1, 2)
+    moved = mode < K
+    if moved.any():
+        centers[moved, 1:] = np.asarray(inp.mode_trajs, np.float64)[agent[moved], mode[moved]]
+    d = np.diff(centers, axis=1)  # (A, T, 2)
+    moving = np.linalg.norm(d, axis=2) >= cfg.static_motion
+    ang = np.concatenate([boxes[agent, 4:5], np.arctan2(d[..., 1], d[..., 0])], axis=1)  # (A, T+1)
+    # the heading of the last step that moved (index 0 = the box yaw where none has yet)
+    last = np.maximum.accumulate(np.where(np.hstack([np.ones((A, 1), bool), moving]), np.arange(T + 1), 0), axis=1)
+    yaws = np.take_along_axis(ang, last, axis=1)
+    prob = np.ones(A)
+    prob[moved] = probs[agent[moved], mode[moved]]
+    return Tracks(centers, yaws, boxes[agent, 2:4].copy(), agent, prob)
 
 
 def interpolate(tracks: Tracks, substeps: int) -> tuple[np.ndarray, np.ndarray]:
