@@ -20,7 +20,10 @@ from pathlib import Path
 from eval.demo_config import DemoConfig
 
 REPO = Path(__file__).resolve().parents[1]
-VARIANTS = {"ego_status": ["model.use_ego_status=true"], "no_ego_status": ["model.use_ego_status=false"]}
+VARIANTS = {
+    "ego_status": ["model.use_ego_status=true"],
+    "no_ego_status": ["model.plan_prior=none", "model.use_ego_status=false"],
+}
 
 
 class DemoError(RuntimeError):

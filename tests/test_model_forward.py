@@ -9,7 +9,7 @@ import torch
 from vad_model_cases import one_thread, toy_targets
 
 from vad.config import resolve_config
-from vad.conventions import BOX_DIM, DETECTION_CLASSES, T_FUTURE, Command
+from vad.conventions import BOX_DIM, DETECTION_CLASSES, DT, T_FUTURE, Command, EgoStatus
 from vad.losses.criterion import build_criterion
 from vad.model import build_model
 from vad.model.example_inputs import example_inputs
@@ -84,12 +84,28 @@ def test_encode_decode_seam_and_temporal_queue():
 
 def test_ego_status_switch():
     torch.manual_seed(0)
-    on, off = build_model(nano("model.use_ego_status=true")).eval(), build_model(nano("model.use_ego_status=false")).eval()
+    on = build_model(nano("model.use_ego_status=true")).eval()
+    off = build_model(nano("model.plan_prior=none", "model.use_ego_status=false")).eval()
     inputs = example_inputs(1, 1, nano().data.image_size)
     fast = replace(inputs, ego_status=inputs.ego_status * 3)
     with torch.no_grad():
         assert not torch.allclose(on(inputs).plan, on(fast).plan)
         assert torch.equal(off(inputs).plan, off(fast).plan)
+
+
+def test_velocity_prior_starts_at_constant_velocity():
+    torch.manual_seed(0)
+    model = build_model(nano("model.plan_prior=constant_velocity")).eval()
+    inputs = example_inputs(2, 1, nano().data.image_size)
+    status = torch.zeros_like(inputs.ego_status)
+    status[:, EgoStatus.VX], status[:, EgoStatus.VY] = torch.tensor([8.0, 0.0]), torch.tensor([0.5, -1.0])
+    with torch.no_grad():
+        plans = model(replace(inputs, ego_status=status)).plans  # (B, C, T_f, 2)
+    t = torch.arange(1, T_FUTURE + 1, dtype=plans.dtype) * DT
+    expected = t[None, :, None] * status[:, None, [EgoStatus.VX, EgoStatus.VY]]  # (B, T_f, 2)
+    assert torch.allclose(plans, expected[:, None].expand_as(plans), atol=1e-5)
+    with pytest.raises(ValueError, match="plan_prior.*use_ego_status"):
+        nano("model.use_ego_status=false")
 
 
 def test_backward_reaches_every_trainable_parameter():
@@ -98,6 +114,7 @@ def test_backward_reaches_every_trainable_parameter():
     model = build_model(cfg).train()
     crit = build_criterion(cfg)
     inputs = example_inputs(1, cfg.data.queue_length + 1, cfg.data.image_size)
+    inputs = replace(inputs, ego_status=inputs.ego_status + 1.0)  # moving: the prior plan misses the toy plan
     targets = toy_targets(1)
     # offsets of deformable attention start with zero weights (no gradient to the query position
     # encodings at step 0), so take one step before checking

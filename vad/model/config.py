@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 BACKBONES = ("resnet18", "resnet34", "resnet50", "resnet101")
+PLAN_PRIORS = ("none", "constant_velocity")
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,10 @@ class ModelConfig:
     motion_layers: int = 1  # agent-agent and agent-map interaction layers
     planning_layers: int = 1  # ego-agent and ego-map interaction layers
     use_ego_status: bool = False  # the paper's main results do not feed ego status to the planner
+    # "none": the plan head outputs the whole per-step displacement (the paper). "constant_velocity": it outputs
+    # a residual on top of the ego-status velocity held for T_f steps (needs use_ego_status), so an untrained
+    # head already drives on and training learns the deviations (braking, turns, queues).
+    plan_prior: str = "none"
 
     def __post_init__(self) -> None:
         if self.backbone not in BACKBONES:
@@ -55,6 +60,13 @@ class ModelConfig:
         if self.sca_points % self.pillar_points:
             raise ValueError(
                 f"model.sca_points = {self.sca_points} must be a multiple of pillar_points = {self.pillar_points}"
+            )
+        if self.plan_prior not in PLAN_PRIORS:
+            raise ValueError(f"model.plan_prior = {self.plan_prior!r}; valid choices: {', '.join(PLAN_PRIORS)}")
+        if self.plan_prior != "none" and not self.use_ego_status:
+            raise ValueError(
+                f"model.plan_prior = {self.plan_prior!r} needs model.use_ego_status = true (the prior is the "
+                "ego-status velocity); set model.plan_prior = \"none\" for a model without ego status"
             )
         if min(self.bev_size) < 2:
             raise ValueError(f"model.bev_size = {self.bev_size} must be at least 2 x 2")
