@@ -1,4 +1,5 @@
-"""Planners that need no training, from the ego's own past: constant velocity and constant turn rate.
+"""Planners that need no training: constant velocity and constant turn rate from the ego's own past, and
+the ego-status velocity held (what a model with `plan_prior = "constant_velocity"` plans before training).
 
 Each writes a predictions file (docs/predictions_format.md) with an empty scene, so `vad eval` scores it like
 any model and `vad filter` can filter it (against the GT scene, via eval.oracle). The velocity and turn
@@ -14,10 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from vad.conventions import DT, T_FUTURE
+from vad.conventions import DT, T_FUTURE, EgoStatus
 from vad.infer.export import ego_state
 
-PLANNERS = ("constant_velocity", "constant_turn_rate")
+PLANNERS = ("constant_velocity", "constant_turn_rate", "status_velocity")
 
 
 def _track(history: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -55,17 +56,28 @@ def constant_turn_rate(history: np.ndarray, mask: np.ndarray, steps: int = T_FUT
     return out
 
 
-def plan_of(planner: str, history: np.ndarray, mask: np.ndarray) -> np.ndarray:
+def status_velocity(ego_status: np.ndarray, steps: int = T_FUTURE, dt: float = DT) -> np.ndarray:
+    """(steps, 2) [m]: the t0 ego-status velocity (vx, vy; vad.conventions.EgoStatus) held."""
+    v = np.asarray(ego_status, np.float64)[[EgoStatus.VX, EgoStatus.VY]]
+    return np.arange(1, steps + 1)[:, None] * dt * v[None]
+
+
+def plan_of(planner: str, history: np.ndarray, mask: np.ndarray, ego_status: np.ndarray | None = None
+            ) -> np.ndarray:
     if planner == "constant_velocity":
         return constant_velocity(history, mask)
     if planner == "constant_turn_rate":
         return constant_turn_rate(history, mask)
+    if planner == "status_velocity":
+        if ego_status is None:
+            raise ValueError("the 'status_velocity' planner needs the ego status")
+        return status_velocity(ego_status)
     raise ValueError(f"unknown baseline planner '{planner}' (valid: {', '.join(PLANNERS)})")
 
 
 def baseline_line(record: Any, planner: str) -> dict[str, Any]:
     """One predictions-file line for a scene record (vad.data.record.SceneRecord)."""
-    plan = plan_of(planner, record.ego_history, record.ego_history_mask)
+    plan = plan_of(planner, record.ego_history, record.ego_history_mask, record.ego_status)
     return {
         "token": record.sample_token,
         "scene_token": record.scene_token,

@@ -20,6 +20,9 @@ from pathlib import Path
 from eval.demo_config import DemoConfig
 
 REPO = Path(__file__).resolve().parents[1]
+# planners without training, beside the models: the ego's past velocity held (the bar) and the t0
+# ego-status velocity held (where the nano model's plan prior starts: what training adds is the difference)
+BASELINES = ("constant_velocity", "status_velocity")
 VARIANTS = {
     "ego_status": ["model.use_ego_status=true"],
     "no_ego_status": ["model.plan_prior=none", "model.use_ego_status=false"],
@@ -112,10 +115,11 @@ class DemoRun:
             if not self.skip(f"predict {name}", preds[name]):
                 self.vad(f"predict {name}", ["predict", "--ckpt", str(ckpt), "--data", str(records),
                                               "--split", "val", "--out", str(preds[name])])
-        preds["constant_velocity"] = self.out / "preds_constant_velocity.jsonl"
-        if not self.skip("baseline", preds["constant_velocity"]):
-            n = write_baseline_predictions(records, "val", "constant_velocity", preds["constant_velocity"])
-            print(f"[demo] baseline: {n} constant-velocity plans -> {preds['constant_velocity']}")
+        for planner in BASELINES:
+            preds[planner] = self.out / f"preds_{planner}.jsonl"
+            if not self.skip(f"baseline {planner}", preds[planner]):
+                n = write_baseline_predictions(records, "val", planner, preds[planner])
+                print(f"[demo] baseline: {n} {planner} plans -> {preds[planner]}")
         return preds
 
     def filter(self, records: Path, main_preds: Path) -> dict[str, Path]:
@@ -139,7 +143,7 @@ class DemoRun:
         report = self.out / "report"
         argv = ["eval", "--data", str(records), "--out", str(report)]
         labels = {"ego_status": "learned", "no_ego_status": "learned, no ego status",
-                  "constant_velocity": "constant velocity"}
+                  "constant_velocity": "constant velocity", "status_velocity": "ego-status velocity held"}
         for name, path in preds.items():
             argv += ["--preds", f"{labels.get(name, name)}={path}"]
         for label, path in filtered.items():

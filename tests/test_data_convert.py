@@ -62,7 +62,9 @@ def test_ego_history_future_status_and_commands(store):
     assert r0.command == Command.STRAIGHT
     np.testing.assert_allclose(r4.ego_history, [[-10, 0], [-7.5, 0], [-5, 0], [-2.5, 0]], atol=1e-6)
     assert r4.ego_future[-1, 1] > 2.0 and r4.command == Command.TURN_LEFT  # the left turn starts at 3 s
-    np.testing.assert_allclose(r0.ego_status, [tiny.SPEED, 0, 0, 0, 0], atol=1e-6)
+    # causal: the first keyframe has no earlier pose (and this dataset no CAN bus), so no status
+    np.testing.assert_allclose(r0.ego_status, 0.0)
+    np.testing.assert_allclose(store.load("s02").ego_status, [tiny.SPEED, 0, 0, 0, 0], atol=1e-6)
     x, y, yaw = tiny.ego_local(2.0)
     gx, _ = tiny.to_global(x, y, yaw)
     np.testing.assert_allclose(r4.ego_to_global[:2, 3], gx[:2], atol=1e-9)

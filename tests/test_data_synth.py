@@ -155,3 +155,23 @@ def test_projected_boxes_land_on_the_rendered_agent_pixels(synth):
                     assert inter / union > 0.8, (tok, cam, itok, inter / union)
                     whole += 1
     assert views >= 10 and whole >= 3, (views, whole)
+
+
+def test_ego_status_comes_from_the_worlds_can_bus_and_is_causal(synth):
+    """The world writes the CAN bus `pose` messages at 10 Hz; each record's status is the message at its
+    keyframe, whose speed is the distance covered over the last simulation step (nothing from later)."""
+    root, store, truth = synth
+    from vad.synth.simulate import SIM_DT
+
+    names = {s: v["name"] for s, v in truth["scenes"].items()}
+    msgs = {n: json.loads((root / "can_bus" / f"{n}_pose.json").read_text()) for n in names.values()}
+    for m in msgs.values():
+        pos = np.array([x["pos"][:2] for x in m])
+        vel = np.array([x["vel"][0] for x in m])
+        np.testing.assert_allclose(vel[1:], np.linalg.norm(np.diff(pos, axis=0), axis=1) / SIM_DT, atol=1e-2)
+    for tok in _all_tokens(store):
+        r = store.load(tok)
+        by_time = {x["utime"]: x for x in msgs[r.scene_name]}
+        x = by_time[r.timestamp]
+        expected = [x["vel"][0], x["vel"][1], x["accel"][0], x["accel"][1], x["rotation_rate"][2]]
+        np.testing.assert_allclose(r.ego_status, expected, atol=1e-9)

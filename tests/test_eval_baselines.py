@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from eval.baselines import constant_turn_rate, constant_velocity, plan_of
+from eval.baselines import constant_turn_rate, constant_velocity, plan_of, status_velocity
 
 DT = 0.5
 
@@ -34,3 +34,10 @@ def test_constant_turn_rate_follows_the_circle():
 def test_unknown_planner_lists_the_choices():
     with pytest.raises(ValueError, match="constant_velocity"):
         plan_of("oracle", np.zeros((4, 2)), np.ones(4, bool))
+
+
+def test_status_velocity_holds_the_t0_velocity():
+    plan = status_velocity(np.array([8.0, -0.5, 3.0, 0.0, 0.1]))  # vx, vy, ax, ay, yaw rate: only v is used
+    np.testing.assert_allclose(plan, np.arange(1, 7)[:, None] * DT * np.array([[8.0, -0.5]]))
+    with pytest.raises(ValueError, match="needs the ego status"):
+        plan_of("status_velocity", np.zeros((4, 2)), np.ones(4, bool))

@@ -79,10 +79,11 @@ class KeyframeConverter:
             if st is not None:
                 return st
         sd = self._reference_sd(sample)
-        nbs = []
-        for key in ("prev", "next"):
-            nb = self.nusc.get("sample_data", sd[key]) if sd[key] else None
-            nbs.append(None if nb is None else (self._pose_of_sd(nb), (nb["timestamp"] - sd["timestamp"]) * 1e-6))
+        nbs: list[tuple[np.ndarray, float] | None] = []
+        cur = sd
+        for _ in range(2):  # the two previous sample_data of the reference sensor (causal differences)
+            cur = self.nusc.get("sample_data", cur["prev"]) if cur is not None and cur["prev"] else None
+            nbs.append(None if cur is None else (self._pose_of_sd(cur), (cur["timestamp"] - sd["timestamp"]) * 1e-6))
         return status_from_poses(e2g, nbs[0], nbs[1])
 
     # --- the record ----------------------------------------------------------------------------------

@@ -355,15 +355,15 @@ def _rotate_in(v: np.ndarray, yaw: float) -> np.ndarray:
     return _to_local(v, np.zeros(2), yaw)
 
 
-def _ego_status(ego: Track, f: int, half_window: int = KEYFRAME_STRIDE) -> np.ndarray:
+def _ego_status(ego: Track, f: int, window: int = 2 * KEYFRAME_STRIDE) -> np.ndarray:
     """Velocity, acceleration and yaw rate at frame f, in the t0 frame.
 
     The files' 10 Hz velocities are raw position differences (noise of ~1 m/s between frames), so the
     status comes from a quadratic least-squares fit of the positions, and a linear fit of the unwrapped
-    heading, over +-`half_window` frames (+-0.5 s) around f (clipped at the scenario's ends).
+    heading, over the `window` frames (1.0 s) up to and including f: causal, never a later frame (clipped
+    at the scenario's start).
     """
-    t = len(ego.heading)
-    idx = np.arange(max(f - half_window, 0), min(f + half_window, t - 1) + 1)
+    idx = np.arange(max(f - window, 0), f + 1)
     idx = idx[ego.valid[idx]]
     yaw = float(ego.heading[f])
     status = np.zeros(EGO_STATUS_DIM)

@@ -105,6 +105,7 @@ class DatasetWriter:
         every = int(round(0.5 / SIM_DT))
         steps = [k * every for k in range(n_keyframes)]
         ego_i = next(i for i, a in enumerate(plan.agents) if a.ego)
+        self._write_can_bus(name, traj, ego_i, steps[-1] + 1, BASE_TIMESTAMP_US + index * SCENE_SPACING_US)
         others = [i for i, a in enumerate(plan.agents) if not a.ego]
         agents = [plan.agents[i] for i in others]
         inst_tok = [self._tok(index, "instance", n) for n in range(len(others))]
@@ -201,6 +202,23 @@ class DatasetWriter:
                        "agent_collisions": check.agent_collisions, "attempts": attempts},
         }
         return n_keyframes
+
+    def _write_can_bus(self, name: str, traj: Trajectories, ego_i: int, steps: int, t0_us: int) -> None:
+        """`can_bus/{name}_pose.json`: the ego's state at every simulation step (10 Hz), in the CAN bus
+        expansion's `pose` format (vel, accel, rotation_rate in the ego frame), as the vehicle would measure
+        it: speed now, acceleration and yaw rate over the last step (causal; zero at the first step)."""
+        pose, speed = traj.pose[:steps, ego_i], traj.speed[:steps, ego_i]
+        yaw_rate = np.zeros(steps)
+        accel = np.zeros(steps)
+        if steps > 1:
+            yaw_rate[1:] = (np.diff(pose[:, 2]) + np.pi) % (2 * np.pi) - np.pi
+            yaw_rate[1:] /= SIM_DT
+            accel[1:] = np.diff(speed) / SIM_DT
+        msgs = [{"utime": t0_us + int(round(k * SIM_DT * 1e6)), "pos": [float(pose[k, 0]), float(pose[k, 1]), 0.0],
+                 "orientation": quat_from_yaw(float(pose[k, 2])), "vel": [float(speed[k]), 0.0, 0.0],
+                 "accel": [float(accel[k]), float(speed[k] * yaw_rate[k]), 0.0],
+                 "rotation_rate": [0.0, 0.0, float(yaw_rate[k])]} for k in range(steps)]
+        write_json(msgs, self.root / "can_bus" / f"{name}_pose.json")
 
     PER_SCENE = ("instance", "calibrated_sensor", "ego_pose", "log", "scene", "sample", "sample_data",
                  "sample_annotation")
