@@ -1,5 +1,6 @@
 """A few dozen nano steps on one fixed batch: the total loss and each main group of terms go down."""
 
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -26,6 +27,8 @@ def _run(cfg):
     model = build_model(cfg).train()
     crit = build_criterion(cfg)
     inputs = example_inputs(1, cfg.data.queue_length + 1, cfg.data.image_size, cameras=3, seed=1)
+    # moving at 1 m/s: nano's plan prior (the ego-status velocity held) then misses the toy plan to start with
+    inputs = replace(inputs, ego_status=inputs.ego_status + 1.0)
     targets = toy_targets(1, seed=2)
     opt = torch.optim.AdamW(model.parameters(), lr=2e-3)
     history = []
