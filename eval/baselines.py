@@ -1,5 +1,6 @@
 """Planners that need no training: constant velocity and constant turn rate from the ego's own past, and
-the ego-status velocity held (what a model with `plan_prior = "constant_velocity"` plans before training).
+the ego-status velocity held (what a model with `plan_prior = "constant_velocity"` plans before training),
+and the ego status's speed, acceleration and yaw rate held (CTRA: what the ego status alone can tell).
 
 Each writes a predictions file (docs/predictions_format.md) with an empty scene, so `vad eval` scores it like
 any model and `vad filter` can filter it (against the GT scene, via eval.oracle). The velocity and turn
@@ -18,7 +19,8 @@ import numpy as np
 from vad.conventions import DT, T_FUTURE, EgoStatus
 from vad.infer.export import ego_state
 
-PLANNERS = ("constant_velocity", "constant_turn_rate", "status_velocity")
+PLANNERS = ("constant_velocity", "constant_turn_rate", "status_velocity", "status_ctra")
+CTRA_SUBSTEPS = 50  # integration steps per plan step
 
 
 def _track(history: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -62,16 +64,35 @@ def status_velocity(ego_status: np.ndarray, steps: int = T_FUTURE, dt: float = D
     return np.arange(1, steps + 1)[:, None] * dt * v[None]
 
 
+def status_ctra(ego_status: np.ndarray, steps: int = T_FUTURE, dt: float = DT) -> np.ndarray:
+    """(steps, 2) [m]: constant turn rate and acceleration from the t0 ego status (speed never below zero),
+    integrated in CTRA_SUBSTEPS sub-steps per plan step."""
+    st = np.asarray(ego_status, np.float64)
+    v, h = float(np.hypot(st[EgoStatus.VX], st[EgoStatus.VY])), float(np.arctan2(st[EgoStatus.VY], st[EgoStatus.VX]))
+    a, w = float(st[EgoStatus.AX]), float(st[EgoStatus.YAW_RATE])
+    h_dt = dt / CTRA_SUBSTEPS
+    pos, out = np.zeros(2), np.zeros((steps, 2))
+    for k in range(steps * CTRA_SUBSTEPS):
+        v_next = max(v + a * h_dt, 0.0)
+        h_next = h + w * h_dt
+        mid_v, mid_h = 0.5 * (v + v_next), 0.5 * (h + h_next)
+        pos = pos + mid_v * h_dt * np.array([np.cos(mid_h), np.sin(mid_h)])
+        v, h = v_next, h_next
+        if (k + 1) % CTRA_SUBSTEPS == 0:
+            out[(k + 1) // CTRA_SUBSTEPS - 1] = pos
+    return out
+
+
 def plan_of(planner: str, history: np.ndarray, mask: np.ndarray, ego_status: np.ndarray | None = None
             ) -> np.ndarray:
     if planner == "constant_velocity":
         return constant_velocity(history, mask)
     if planner == "constant_turn_rate":
         return constant_turn_rate(history, mask)
-    if planner == "status_velocity":
+    if planner in ("status_velocity", "status_ctra"):
         if ego_status is None:
-            raise ValueError("the 'status_velocity' planner needs the ego status")
-        return status_velocity(ego_status)
+            raise ValueError(f"the '{planner}' planner needs the ego status")
+        return status_velocity(ego_status) if planner == "status_velocity" else status_ctra(ego_status)
     raise ValueError(f"unknown baseline planner '{planner}' (valid: {', '.join(PLANNERS)})")
 
 

@@ -20,9 +20,10 @@ from pathlib import Path
 from eval.demo_config import DemoConfig
 
 REPO = Path(__file__).resolve().parents[1]
-# planners without training, beside the models: the ego's past velocity held (the bar) and the t0
-# ego-status velocity held (where the nano model's plan prior starts: what training adds is the difference)
-BASELINES = ("constant_velocity", "status_velocity")
+# planners without training, beside the models: the ego's past velocity held (the bar), the t0
+# ego-status velocity held (where the nano model's plan prior starts: what training adds is the difference),
+# and the status's speed, acceleration and yaw rate held (what the ego status alone tells, without images)
+BASELINES = ("constant_velocity", "status_velocity", "status_ctra")
 VARIANTS = {
     "ego_status": ["model.use_ego_status=true"],
     "no_ego_status": ["model.plan_prior=none", "model.use_ego_status=false"],
@@ -143,7 +144,8 @@ class DemoRun:
         report = self.out / "report"
         argv = ["eval", "--data", str(records), "--out", str(report)]
         labels = {"ego_status": "learned", "no_ego_status": "learned, no ego status",
-                  "constant_velocity": "constant velocity", "status_velocity": "ego-status velocity held"}
+                  "constant_velocity": "constant velocity", "status_velocity": "ego-status velocity held",
+                  "status_ctra": "ego-status CTRA"}
         for name, path in preds.items():
             argv += ["--preds", f"{labels.get(name, name)}={path}"]
         for label, path in filtered.items():

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from eval.baselines import constant_turn_rate, constant_velocity, plan_of, status_velocity
+from eval.baselines import constant_turn_rate, constant_velocity, plan_of, status_ctra, status_velocity
 
 DT = 0.5
 
@@ -41,3 +41,14 @@ def test_status_velocity_holds_the_t0_velocity():
     np.testing.assert_allclose(plan, np.arange(1, 7)[:, None] * DT * np.array([[8.0, -0.5]]))
     with pytest.raises(ValueError, match="needs the ego status"):
         plan_of("status_velocity", np.zeros((4, 2)), np.ones(4, bool))
+
+
+def test_status_ctra_brakes_to_a_stop_and_follows_the_turn():
+    stop = status_ctra(np.array([4.0, 0.0, -2.0, 0.0, 0.0]))  # 4 m/s braking at 2 m/s^2: stops after 4 m
+    np.testing.assert_allclose(stop[:, 1], 0.0, atol=1e-12)
+    np.testing.assert_allclose(stop[[0, 1], 0], [1.75, 3.0], atol=1e-9)  # s = v t - t^2 at 0.5 s and 1 s
+    np.testing.assert_allclose(stop[3:, 0], 4.0, atol=1e-9)
+    v, w = 5.0, 0.25  # a circle of radius v / w = 20 m
+    turn = status_ctra(np.array([v, 0.0, 0.0, 0.0, w]))
+    tf = np.arange(1, 7) * DT
+    np.testing.assert_allclose(turn, np.stack([20 * np.sin(w * tf), 20 * (1 - np.cos(w * tf))], 1), atol=1e-3)
