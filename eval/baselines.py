@@ -16,11 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from vad.conventions import DT, T_FUTURE, EgoStatus
+from vad.conventions import DT, T_FUTURE
 from vad.infer.export import ego_state
 
 PLANNERS = ("constant_velocity", "constant_turn_rate", "status_velocity", "status_ctra")
-CTRA_SUBSTEPS = 50  # integration steps per plan step
 
 
 def _track(history: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -58,29 +57,24 @@ def constant_turn_rate(history: np.ndarray, mask: np.ndarray, steps: int = T_FUT
     return out
 
 
-def status_velocity(ego_status: np.ndarray, steps: int = T_FUTURE, dt: float = DT) -> np.ndarray:
-    """(steps, 2) [m]: the t0 ego-status velocity (vx, vy; vad.conventions.EgoStatus) held."""
-    v = np.asarray(ego_status, np.float64)[[EgoStatus.VX, EgoStatus.VY]]
-    return np.arange(1, steps + 1)[:, None] * dt * v[None]
+def status_velocity(ego_status: np.ndarray) -> np.ndarray:
+    """(T_f, 2) [m]: the t0 ego-status velocity (vx, vy; vad.conventions.EgoStatus) held."""
+    return _kinematic(ego_status, "constant_velocity")
 
 
-def status_ctra(ego_status: np.ndarray, steps: int = T_FUTURE, dt: float = DT) -> np.ndarray:
-    """(steps, 2) [m]: constant turn rate and acceleration from the t0 ego status (speed never below zero),
-    integrated in CTRA_SUBSTEPS sub-steps per plan step."""
-    st = np.asarray(ego_status, np.float64)
-    v, h = float(np.hypot(st[EgoStatus.VX], st[EgoStatus.VY])), float(np.arctan2(st[EgoStatus.VY], st[EgoStatus.VX]))
-    a, w = float(st[EgoStatus.AX]), float(st[EgoStatus.YAW_RATE])
-    h_dt = dt / CTRA_SUBSTEPS
-    pos, out = np.zeros(2), np.zeros((steps, 2))
-    for k in range(steps * CTRA_SUBSTEPS):
-        v_next = max(v + a * h_dt, 0.0)
-        h_next = h + w * h_dt
-        mid_v, mid_h = 0.5 * (v + v_next), 0.5 * (h + h_next)
-        pos = pos + mid_v * h_dt * np.array([np.cos(mid_h), np.sin(mid_h)])
-        v, h = v_next, h_next
-        if (k + 1) % CTRA_SUBSTEPS == 0:
-            out[(k + 1) // CTRA_SUBSTEPS - 1] = pos
-    return out
+def status_ctra(ego_status: np.ndarray) -> np.ndarray:
+    """(T_f, 2) [m]: constant turn rate and acceleration from the t0 ego status (speed never below zero)."""
+    return _kinematic(ego_status, "ctra")
+
+
+def _kinematic(ego_status: np.ndarray, kind: str) -> np.ndarray:
+    """The planning head's kinematic prior (vad.model.kinematic_prior), for one status, in float64."""
+    import torch
+
+    from vad.model.kinematic_prior import prior_plan
+
+    st = torch.as_tensor(np.asarray(ego_status, np.float64))[None]
+    return prior_plan(st, kind)[0].numpy()
 
 
 def plan_of(planner: str, history: np.ndarray, mask: np.ndarray, ego_status: np.ndarray | None = None

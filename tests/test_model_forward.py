@@ -108,6 +108,21 @@ def test_velocity_prior_starts_at_constant_velocity():
         nano("model.use_ego_status=false")
 
 
+def test_ctra_prior_is_the_status_extrapolation_and_differentiable():
+    from vad.model.kinematic_prior import ctra_plan
+
+    torch.manual_seed(0)
+    model = build_model(nano("model.plan_prior=ctra")).eval()
+    inputs = example_inputs(2, 1, nano().data.image_size)
+    status = torch.tensor([[6.0, 0.0, -1.0, 0.0, 0.1], [3.0, 0.5, 0.5, 0.0, -0.2]])
+    with torch.no_grad():
+        plans = model(replace(inputs, ego_status=status)).plans
+    assert torch.allclose(plans, ctra_plan(status)[:, None].expand_as(plans), atol=1e-5)
+    s = status.clone().requires_grad_(True)
+    ctra_plan(s).sum().backward()
+    assert torch.isfinite(s.grad).all() and s.grad[:, EgoStatus.AX].abs().min() > 0
+
+
 def test_backward_reaches_every_trainable_parameter():
     cfg = nano()
     torch.manual_seed(0)

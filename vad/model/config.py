@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 BACKBONES = ("resnet18", "resnet34", "resnet50", "resnet101")
-PLAN_PRIORS = ("none", "constant_velocity")
+PLAN_PRIORS = ("none", "constant_velocity", "ctra")  # vad.model.kinematic_prior
 
 
 @dataclass(frozen=True)
@@ -43,9 +43,9 @@ class ModelConfig:
     motion_layers: int = 1  # agent-agent and agent-map interaction layers
     planning_layers: int = 1  # ego-agent and ego-map interaction layers
     use_ego_status: bool = False  # the paper's main results do not feed ego status to the planner
-    # "none": the plan head outputs the whole per-step displacement (the paper). "constant_velocity": it outputs
-    # a residual on top of the ego-status velocity held for T_f steps (needs use_ego_status), so an untrained
-    # head already drives on and training learns the deviations (braking, turns, queues).
+    # "none": the plan head outputs the whole per-step displacement (the paper). "constant_velocity" / "ctra":
+    # it outputs a residual on a kinematic plan from the ego status (vad.model.kinematic_prior; needs
+    # use_ego_status), so an untrained head already drives on and training learns the deviations.
     plan_prior: str = "none"
 
     def __post_init__(self) -> None:

@@ -1,7 +1,7 @@
 """Planning head: a learned ego query attends to the agents (position encoding PE1), then to the map
 (PE2), and an MLP turns it into one T_f-step plan per driving command (per-step displacements,
-accumulated into absolute rear-axle positions in the t0 ego frame). Ego status is an optional input; with
-`plan_prior = "constant_velocity"` the MLP's displacements are a residual on the ego-status velocity held.
+accumulated into absolute rear-axle positions in the t0 ego frame). Ego status is an optional input; with a
+`plan_prior` (vad.model.kinematic_prior) the MLP's displacements are a residual on that kinematic plan.
 """
 
 from __future__ import annotations
@@ -9,9 +9,10 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from vad.conventions import DT, EGO_STATUS_DIM, T_FUTURE, Command, EgoStatus
+from vad.conventions import EGO_STATUS_DIM, T_FUTURE, Command
 from vad.model.config import ModelConfig
 from vad.model.interaction_layer import InteractionLayer
+from vad.model.kinematic_prior import prior_plan
 from vad.model.mlp import MLP
 from vad.model.position_encoding import PointEncoding
 
@@ -21,7 +22,7 @@ class PlanningHead(nn.Module):
         super().__init__()
         d = cfg.embed_dims
         self.use_ego_status = cfg.use_ego_status
-        self.velocity_prior = cfg.plan_prior == "constant_velocity"  # ModelConfig checks it has ego status
+        self.prior = cfg.plan_prior  # ModelConfig checks that a prior has the ego status
         self.ego_query = nn.Embedding(1, d)
         self.pe_ego = PointEncoding(d)
         self.pe1 = PointEncoding(d)  # agents
@@ -34,7 +35,7 @@ class PlanningHead(nn.Module):
         )
         status = EGO_STATUS_DIM if cfg.use_ego_status else 0
         self.plan_branch = MLP(2 * d + status, d, len(Command) * T_FUTURE * 2)
-        if self.velocity_prior:  # an untrained head plans exactly the prior; training learns the residual
+        if self.prior != "none":  # an untrained head plans exactly the prior; training learns the residual
             nn.init.zeros_(self.plan_branch[-1].weight)
             nn.init.zeros_(self.plan_branch[-1].bias)
 
@@ -59,7 +60,7 @@ class PlanningHead(nn.Module):
         if self.use_ego_status:
             parts.append(ego_status.to(agent_feats.dtype))
         steps = self.plan_branch(torch.cat(parts, -1)).view(b, len(Command), T_FUTURE, 2)
-        if self.velocity_prior:  # (B, 1, 1, 2) [m] per step: the t0 velocity over one step, for every command
-            v = ego_status[:, [EgoStatus.VX, EgoStatus.VY]].to(steps.dtype)
-            steps = steps + (v * DT)[:, None, None, :]
-        return steps.cumsum(2)
+        plans = steps.cumsum(2)
+        if self.prior != "none":  # the same kinematic plan under every command, plus the learned residual
+            plans = plans + prior_plan(ego_status.float(), self.prior).to(plans.dtype)[:, None]
+        return plans
