@@ -12,7 +12,10 @@ a few minutes for CI; its numbers mean nothing and the output says so.
 from __future__ import annotations
 
 import json
+import os
 import shlex
+import subprocess
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -88,8 +91,11 @@ class DemoRun:
         return records
 
     def train(self, records: Path) -> dict[str, Path]:
-        """Both variants; a full run is bounded by time (the lr schedule follows the elapsed fraction)."""
-        ckpts = {}
+        """Both variants, side by side in their own processes (the cores split between them: one torch
+        thread each on 2 cores), so each gets the whole budget; a full run is bounded by time (the lr
+        schedule follows the elapsed fraction). The first variant shows its progress bar; the other logs to
+        RUN/train.log."""
+        ckpts, jobs = {}, []
         for name, variant in VARIANTS.items():
             run = self.out / "runs" / name
             ckpts[name] = run / "last.pt"
@@ -104,8 +110,37 @@ class DemoRun:
             argv = ["train", "--config", self.preset, "--data", str(records), "--out", str(run)]
             if (run / "last.pt").exists():
                 argv.append("--resume")  # an interrupted earlier demo: continue it
-            self.vad(f"train {name}", argv + sum((["--set", s] for s in sets), []))
+            jobs.append((name, run, argv + sum((["--set", s] for s in sets), [])))
+        if jobs:
+            self._train_side_by_side(jobs)
         return ckpts
+
+    def _train_side_by_side(self, jobs: list[tuple[str, Path, list[str]]]) -> None:
+        threads = max(1, (os.cpu_count() or 1) // len(jobs))
+        env = {**os.environ, "OMP_NUM_THREADS": str(threads), "MKL_NUM_THREADS": str(threads)}
+        t0 = time.monotonic()
+        procs = []
+        for i, (name, run, argv) in enumerate(jobs):
+            argv = argv + ([] if i == 0 else ["--no-progress"])
+            line = "vad " + " ".join(shlex.quote(a) for a in argv)
+            where = "" if i == 0 else f"  (log: {run / 'train.log'})"
+            print(f"\n[demo] train {name} ({threads} thread(s)): {line}{where}", flush=True)
+            self.log.append(line)
+            run.mkdir(parents=True, exist_ok=True)
+            out = None if i == 0 else open(run / "train.log", "w")
+            cmd = [sys.executable, "-c", "import sys; from vad.cli import main; sys.exit(main(sys.argv[1:]))", *argv]
+            procs.append((name, line, subprocess.Popen(cmd, env=env, stdout=out, stderr=subprocess.STDOUT if out else None),
+                          out))
+        failed = []
+        for name, line, proc, out in procs:
+            code = proc.wait()
+            if out is not None:
+                out.close()
+            if code:
+                failed.append(f"'train {name}' (exit {code}); rerun it alone with: {line}")
+        self.timings_s["train"] = self.timings_s.get("train", 0.0) + time.monotonic() - t0
+        if failed:
+            raise DemoError("stage " + "; ".join(failed))
 
     def predict(self, records: Path, ckpts: dict[str, Path]) -> dict[str, Path]:
         from eval.baselines import write_baseline_predictions

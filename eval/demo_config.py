@@ -10,7 +10,7 @@ class DemoConfig:
     preset: str = "configs/nano.toml"  # model preset trained by the demo (relative to the repository)
     scenes: int = 30  # synthetic scenes (~20 s each; every 5th is a validation scene)
     image_size: tuple[int, int] = (224, 128)  # (W, H) [px] rendered (the nano input size: no resizing)
-    train_minutes: float = 10.0  # [min] training budget per model variant (two variants)
+    train_minutes: float = 20.0  # [min] training budget per model variant (the two train side by side)
     backends: tuple[str, ...] = ("qp", "nlp")
     quick_scenes: int = 2
     quick_scene_seconds: float = 6.0  # [s]
