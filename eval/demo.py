@@ -1,8 +1,8 @@
 """`vad demo`: the whole pipeline on the synthetic world, each stage through its own `vad` command.
 
-    world (vad data synth) -> records (vad data convert) -> train two nano variants, with and without ego
-    status (vad train) -> predictions (vad predict) and a constant-velocity baseline -> filtered plans, QP
-    and NLP, on the predicted scene and on the GT ("oracle") scene (vad filter) -> report (vad eval)
+    world (vad data synth) -> records (vad data convert) -> train two nano variants side by side, with and
+    without ego status (vad train) -> predictions (vad predict) and the BASELINES below -> filtered plans,
+    QP and NLP, on the predicted scene and on the GT ("oracle") scene (vad filter) -> report (vad eval)
 
 Every stage writes its output atomically and is skipped when that output is already there, so re-running
 reuses what exists (delete a file or folder to redo its stage). `quick=True` shrinks every stage to run in
