@@ -67,7 +67,8 @@ def _agents(inp, cfg, tracks: Tracks, pos, yaw, times, failures, short_out) -> t
     c0 = _ego_centers(np.zeros((1, 2)), np.zeros(1), ego)
     # real footprint: never touches after t0
     real = (ego.length, ego.width)
-    coll0 = _cached(inp, ("coll0", _tracks_key(tracks)), lambda: min_clearance(
+    key = _tracks_key(tracks)
+    coll0 = _cached(inp, ("coll0", key), lambda: min_clearance(
         c0, np.zeros(1), real, tracks.centers[:, :1], tracks.yaws[:, :1], tracks.sizes, 0.0)[1])
     vals, coll = min_clearance(e_ctr, e_yaw, real, a_pos, a_yaw, tracks.sizes, cfg.tolerance)
     if coll < -cfg.tolerance:
@@ -82,7 +83,7 @@ def _agents(inp, cfg, tracks: Tracks, pos, yaw, times, failures, short_out) -> t
         margin = float(h.min())
     else:
         size = (ego.length + 2 * cfg.agent_front_margin, ego.width + 2 * cfg.agent_side_margin)
-        h0 = _cached(inp, ("h0", _tracks_key(tracks), size), lambda: min_clearance(
+        h0 = _cached(inp, ("h0", key, size), lambda: min_clearance(
             c0, np.zeros(1), size, tracks.centers[:, :1], tracks.yaws[:, :1], tracks.sizes, np.inf)[0][:, 0])
         bound = barrier_bound(h0[:, None], tau[None], cfg)
         h, margin = min_clearance(e_ctr, e_yaw, size, a_pos, a_yaw, tracks.sizes, bound + cfg.tolerance)

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from safety.check import barrier_bound
+from safety.kinematic_rows import ROWS_PER_STEP
 from safety.poses import STATIONARY, segments
 from safety.prepare import Prepared
 from safety.separation import box_separation, half_extent, point_distance
@@ -44,6 +45,16 @@ class Layout:
     @property
     def dir_rows(self) -> int:
         return self.divider_slots * self.horizon
+
+    @property
+    def safety_rows(self) -> int:
+        """Separation rows and the direction cones (two rows per divider slot)."""
+        return self.sep_rows + 2 * self.dir_rows
+
+    @property
+    def linear_rows(self) -> int:
+        """Every linearised row of a round: the safety rows, then the kinematic rows."""
+        return self.safety_rows + ROWS_PER_STEP * self.horizon
 
     def row_steps(self) -> tuple[np.ndarray, np.ndarray]:
         """(sep_rows,) step index t (0-based pose t+1) and sub-step fraction alpha of each separation row."""

@@ -11,6 +11,11 @@ import numpy as np
 
 def cost_matrix(T: int, cfg) -> np.ndarray:
     """(2T, 2T) H, symmetric positive definite."""
+    return np.kron(step_cost_matrix(T, cfg), np.eye(2))
+
+
+def step_cost_matrix(T: int, cfg) -> np.ndarray:
+    """(T, T) the same cost over one coordinate per step (the re-timing's arc lengths use it as it is)."""
     w = np.asarray(cfg.step_weights, np.float64) if cfg.step_weights else np.ones(T)
     if len(w) != T:
         raise ValueError(f"filter.step_weights has {len(w)} values for a {T}-step plan")
@@ -21,8 +26,7 @@ def cost_matrix(T: int, cfg) -> np.ndarray:
         D[t, t] = -2.0
         if t >= 1:
             D[t, t - 1] = 1.0
-    H1 = H1 + cfg.smooth_weight * D.T @ D
-    return np.kron(H1, np.eye(2))
+    return H1 + cfg.smooth_weight * D.T @ D
 
 
 def difference_matrix(T: int) -> np.ndarray:

@@ -14,14 +14,14 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
-from safety.kinematic_rows import ROWS_PER_STEP
 from safety.linearize import Layout, linearize
+from safety.objective import step_cost_matrix
 from safety.prepare import Prepared
 from safety.row_packing import binding_rows, pack, row_capacity
+from safety.slack_prices import SOFT_ITER_FACTOR, slack_prices
 
 EXTEND = 30.0  # [m] straight extension beyond the raw path's end
 INF = osqp.constant("OSQP_INFTY")
-SOFT_ITER_FACTOR = 5  # the soft problem gets this many times osqp_max_iter (unfinished = still a candidate)
 
 
 def _path(plan: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -47,20 +47,14 @@ def _at(pts: np.ndarray, s_path: np.ndarray, s: np.ndarray) -> tuple[np.ndarray,
 
 class PathProblem:
     def __init__(self, layout: Layout, cfg, soft: bool, rows: int | None = None):
-        """`rows`: linearised-row capacity (packed rows, safety.row_packing; default every layout row)."""
+        """`rows`: linearised-row capacity (packed rows, safety.row_packing; default every layout row). A
+        soft problem's slack prices come with each solve (safety.slack_prices, packed with the rows)."""
         T = layout.horizon
         self.T, self.soft = T, soft
-        self.m_lin = layout.sep_rows + 2 * layout.dir_rows + ROWS_PER_STEP * T if rows is None else rows
-        self.n_safety = layout.sep_rows + 2 * layout.dir_rows
+        self.m_lin = layout.linear_rows if rows is None else rows
         m = self.m_lin + T  # + trust region rows
         ns = self.m_lin if soft else 0
-        w = np.asarray(cfg.step_weights, np.float64) if cfg.step_weights else np.ones(T)
-        D = np.zeros((max(T - 1, 0), T))
-        for t in range(T - 1):
-            D[t, t + 1], D[t, t] = 1.0, -2.0
-            if t:
-                D[t, t - 1] = 1.0
-        self.H = np.diag(np.maximum(w, 1e-6)) + cfg.smooth_weight * D.T @ D
+        self.H = step_cost_matrix(T, cfg)  # the QP backend's objective over arc lengths
         blocks = [sp.csc_matrix(2 * self.H)] + ([sp.identity(ns) * 1e-2] if soft else [])
         P = sp.triu(sp.block_diag(blocks, format="csc"), format="csc")
         Az = sp.csc_matrix((np.ones(m * T), (np.tile(np.arange(m), T), np.repeat(np.arange(T), m))),
@@ -68,8 +62,6 @@ class PathProblem:
         if soft:
             eye = sp.identity(ns, format="csc")
             A = sp.hstack([Az, sp.vstack([eye, sp.csc_matrix((m - ns, ns)), eye], format="csc")], format="csc")
-            self.price = np.full(ns, cfg.slack_weight)
-            self.price[self.n_safety:] *= 100.0
         else:
             A = Az
         A.sort_indices()
@@ -81,7 +73,7 @@ class PathProblem:
                           polishing=False, verbose=False, warm_starting=True, eps_prim_inf=1e-4)
 
     def solve(self, s_raw, A_s, l_s, center, radius, price=None):
-        """`price` (m_lin,): slack price per row (soft problem; default the layout's)."""
+        """`price` (m_lin,): slack price per row, required by the soft problem."""
         T = self.T
         q = -2.0 * self.H @ s_raw
         A_all = np.vstack([A_s, np.eye(T)])
@@ -90,7 +82,9 @@ class PathProblem:
         u = np.concatenate([np.full(self.m_lin, np.inf), center + r])
         Ax = A_all.T.reshape(-1)
         if self.soft:
-            q = np.concatenate([q, self.price if price is None else price])
+            if price is None:
+                raise ValueError("the soft problem needs the slack price of every row")
+            q = np.concatenate([q, price])
             lo = np.concatenate([lo, np.zeros(self.ns)])
             u = np.concatenate([u, np.full(self.ns, np.inf)])
             Ax = np.concatenate([Ax, np.ones(2 * self.ns)])
@@ -111,9 +105,7 @@ def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_
         np.vstack([np.zeros((1, 2)), raw]), axis=0), axis=1))])
     s = s_raw.copy()
     out = []
-    n_safety = layout.sep_rows + 2 * layout.dir_rows
-    price = np.full(n_safety + ROWS_PER_STEP * T, cfg.slack_weight)
-    price[n_safety:] *= 100.0
+    price = slack_prices(layout, cfg)
     for it in range(rounds):
         z, tan = _at(pts, s_path, s)
         rows = linearize(prep, z, cfg, layout)

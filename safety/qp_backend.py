@@ -16,22 +16,21 @@ import osqp
 import scipy.sparse as sp
 
 from safety.backend import SolveOutput
-from safety.kinematic_rows import ROWS_PER_STEP, kinematic_rows
+from safety.kinematic_rows import kinematic_rows
 from safety.linearize import Layout, Rows, linearize
 from safety.objective import cost_matrix, difference_matrix
 from safety.path_speed import retime_along_path
 from safety.prepare import Prepared
 from safety.row_packing import binding_rows, pack, row_capacity
 from safety.separation import half_extent
+from safety.slack_prices import SOFT_ITER_FACTOR, slack_prices
 
-SOFT_ITER_FACTOR = 5  # the soft problem gets this many times osqp_max_iter (unfinished = still a candidate)
 INF = osqp.constant("OSQP_INFTY")  # OSQP reads bounds beyond this as infinite; finite huge ones hurt its scaling
 OK_STATUS = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
 # the soft problem always has a solution; an unfinished one is still a candidate (the verifier decides)
 SOFT_OK = OK_STATUS + (osqp.SolverStatus.OSQP_MAX_ITER_REACHED,)
 
 
-KINEMATIC_PRICE = 100.0  # kinematic slack price relative to the safety rows' (minimum-violation problem)
 CAPACITY_STEPS = (2, 4, 8, 16, 32, 64)  # agent-track capacities of the cached structures
 
 
@@ -83,21 +82,20 @@ def constraint_rows(prep: Prepared, plan: np.ndarray, rows: Rows, layout: Layout
 
 class _Problem:
     """One OSQP structure for a horizon and a row capacity, with (soft) or without (hard) slacks; numbers
-    updated in place. `rows`: linearised-row capacity (default: every row of the layout)."""
+    updated in place. `rows`: linearised-row capacity (default: every row of the layout). A soft problem's
+    slack prices come with each solve (safety.slack_prices, packed with the rows)."""
 
     def __init__(self, layout: Layout, cfg, soft: bool, rows: int | None = None):
         T = layout.horizon
         # rows: linearised (separation, direction cones, kinematics, packed), then 2T trust-region rows
-        self.m_lin = full_rows(layout) if rows is None else rows
+        self.m_lin = layout.linear_rows if rows is None else rows
         self.m = self.m_lin + 2 * T
         self.nz = 2 * T
         self.soft = soft
         m, nz = self.m, self.nz
         self.H = cost_matrix(T, cfg)
-        # slacks on every linearised row (priced per solve: kinematic rows KINEMATIC_PRICE times more, so
-        # a minimum-violation plan gives up clearance before drivability); the trust region stays hard
+        # slacks on every linearised row, priced per solve; the trust region stays hard
         self.n_safe = self.m_lin
-        self.slack_price = slack_prices(layout, cfg) if rows is None else np.full(self.m_lin, cfg.slack_weight)
         ns = self.n_safe if soft else 0
         blocks = [sp.csc_matrix(2 * self.H)] + ([sp.identity(ns) * 1e-2] if soft else [])
         self.P = sp.triu(sp.block_diag(blocks, format="csc"), format="csc")
@@ -122,7 +120,7 @@ class _Problem:
     def solve(self, raw: np.ndarray, A_z: np.ndarray, l_rows: np.ndarray, center: np.ndarray | None = None,
               radius: float = np.inf, price: np.ndarray | None = None):
         """One solve; the plan may move at most `radius` [m] per coordinate from `center` (T, 2).
-        `price` (m_lin,): slack price per row (soft problem; default the layout's)."""
+        `price` (m_lin,): slack price per row, required by the soft problem."""
         q = -2.0 * self.H @ raw.reshape(-1)
         A_all = np.vstack([A_z, np.eye(self.nz)])
         r = min(radius, INF)
@@ -132,7 +130,9 @@ class _Problem:
         Ax = A_all.T.reshape(-1)  # CSC order: column by column
         if self.soft:
             ns = self.n_safe
-            q = np.concatenate([q, self.slack_price if price is None else price])
+            if price is None:
+                raise ValueError("the soft problem needs the slack price of every row")
+            q = np.concatenate([q, price])
             lo = np.concatenate([lo, np.zeros(ns)])
             u = np.concatenate([u, np.full(ns, np.inf)])
             Ax = np.concatenate([Ax, np.ones(2 * ns)])
@@ -143,18 +143,6 @@ class _Problem:
         x0 = np.concatenate([c, np.zeros(self.n_safe)]) if self.soft else c
         self.solver.warm_start(x=x0, y=np.zeros(self.m + (self.n_safe if self.soft else 0)))
         return self.solver.solve(raise_error=False)
-
-
-def full_rows(layout: Layout) -> int:
-    """Linearised rows of a layout: separation, direction cones (two per slot), kinematics."""
-    return layout.sep_rows + 2 * layout.dir_rows + ROWS_PER_STEP * layout.horizon
-
-
-def slack_prices(layout: Layout, cfg) -> np.ndarray:
-    """(full_rows,) slack price per linearised row: safety rows at slack_weight, kinematic rows higher."""
-    price = np.full(full_rows(layout), cfg.slack_weight)
-    price[layout.sep_rows + 2 * layout.dir_rows:] *= KINEMATIC_PRICE
-    return price
 
 
 class QPBackend:
