@@ -1,8 +1,11 @@
-"""Exact ego-vs-agent-box clearance with python-fcl: oriented boxes with a tall z extent, broad phase first.
+"""Exact ego-vs-agent-box clearance: the rectangle geometry in numpy, python-fcl on the pairs that decide.
 
 `trajectory_collisions` is the public check the evaluation reuses (heading-aware, continuous along the
 trajectory by sub-steps). `pair_clearance` is the shared core: signed distance between the (optionally
-inflated) ego footprint and agent boxes, negative = penetration depth [m].
+inflated) ego footprint and agent boxes, negative = penetration depth [m]. Every pair gets the exact
+rectangle distance from safety.box_distance (vectorised, bounds first); fcl (oriented boxes with a tall z
+extent) recomputes the pairs within CONFIRM_BAND of the threshold being checked and the overall minimum,
+so each pass/fail decision and each reported margin is fcl's own number.
 """
 
 from __future__ import annotations
@@ -10,10 +13,12 @@ from __future__ import annotations
 import fcl
 import numpy as np
 
+from safety.box_distance import box_signed_distance
 from safety.input import EGO_LENGTH, EGO_REAR_AXLE_TO_CENTER, EGO_WIDTH
 from safety.poses import headings
 
 Z_EXTENT = 100.0  # [m] box height: tall so that penetration is never measured through the height
+CONFIRM_BAND = 1e-2  # [m] pairs this close to the threshold being checked are recomputed by fcl
 
 
 def _rot(yaw: float) -> np.ndarray:
@@ -29,26 +34,17 @@ def _signed_distance(a: fcl.CollisionObject, b: fcl.CollisionObject) -> float:
     return float(fcl.distance(a, b, fcl.DistanceRequest(), fcl.DistanceResult()))
 
 
-def _lower_bound(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes) -> np.ndarray:
-    """(A, P) [m] a lower bound of the box distance: the circle bound, raised to the separating-axis gap
-    where that is positive (the largest gap of the projections on the four edge normals never exceeds
-    the Euclidean distance of two separated rectangles). Only decides where fcl must run."""
-    r_ego = 0.5 * float(np.hypot(*ego_size))
-    r_ag = 0.5 * np.hypot(agent_sizes[:, 0], agent_sizes[:, 1])  # (A,)
-    d = agent_centers - ego_centers[None]  # (A, P, 2)
-    circle = np.linalg.norm(d, axis=-1) - r_ego - r_ag[:, None]
-    ce, se = np.cos(ego_yaws)[None], np.sin(ego_yaws)[None]  # (1, P)
-    ca, sa = np.cos(agent_yaws), np.sin(agent_yaws)  # (A, P)
-    el, ew = 0.5 * float(ego_size[0]), 0.5 * float(ego_size[1])
-    al, aw = 0.5 * agent_sizes[:, 0, None], 0.5 * agent_sizes[:, 1, None]  # (A, 1)
-    sat = np.full(circle.shape, -np.inf)
-    for ux, uy in ((ce, se), (-se, ce), (ca, sa), (-sa, ca)):  # the four edge normals
-        proj = np.abs(ux * d[..., 0] + uy * d[..., 1])
-        h_ego = el * np.abs(ux * ce + uy * se) + ew * np.abs(-ux * se + uy * ce)
-        h_ag = al * np.abs(ux * ca + uy * sa) + aw * np.abs(-ux * sa + uy * ca)
-        sat = np.maximum(sat, proj - h_ego - h_ag)
-    # a tiny margin keeps rounding from lifting the bound above the exact distance
-    return np.where(sat > 1e-6, np.maximum(circle, sat - 1e-6), circle)
+def _fcl_pairs(pairs, ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes, values) -> None:
+    """fcl's signed distance for the (agent, pose) `pairs`, written into `values` (A, P)."""
+    ego = fcl.CollisionObject(fcl.Box(float(ego_size[0]), float(ego_size[1]), Z_EXTENT))
+    boxes: dict[int, fcl.CollisionObject] = {}
+    for a, p in pairs:
+        ag = boxes.get(a)
+        if ag is None:
+            ag = boxes[a] = fcl.CollisionObject(fcl.Box(float(agent_sizes[a, 0]), float(agent_sizes[a, 1]), Z_EXTENT))
+        ego.setTransform(fcl.Transform(_rot(ego_yaws[p]), [ego_centers[p, 0], ego_centers[p, 1], 0.0]))
+        ag.setTransform(fcl.Transform(_rot(agent_yaws[a, p]), [agent_centers[a, p, 0], agent_centers[a, p, 1], 0.0]))
+        values[a, p] = _signed_distance(ego, ag)
 
 
 def pair_clearance(ego_centers: np.ndarray, ego_yaws: np.ndarray, ego_size: tuple[float, float],
@@ -58,48 +54,44 @@ def pair_clearance(ego_centers: np.ndarray, ego_yaws: np.ndarray, ego_size: tupl
 
     ego_centers (P, 2) [m] box centres, ego_yaws (P,) [rad], ego_size (length, width) [m];
     agent_centers (A, P, 2), agent_yaws (A, P), agent_sizes (A, 2).
-    A circle / separating-axis bound gives a lower bound for every pair; fcl computes the exact value where that bound is
-    below `exact_below` (broadcast to (A, P)). Returns (values (A, P) [m], exact (A, P) bool): where not
-    exact, the value is a lower bound that is already >= exact_below.
+    The exact rectangle distance (safety.box_distance) wherever a lower bound falls below `exact_below`
+    (broadcast to (A, P)); fcl recomputes the pairs within CONFIRM_BAND of that threshold, where the
+    decision hangs on the value. Returns (values (A, P) [m], exact (A, P) bool): where not exact, the value
+    is a lower bound that is already >= exact_below.
     """
+    agent_centers = np.asarray(agent_centers, np.float64)
     A, P = agent_centers.shape[:2]
     if A == 0 or P == 0:
         return np.zeros((A, P)), np.ones((A, P), bool)
-    gap = _lower_bound(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes)
-    need = gap < np.broadcast_to(exact_below, (A, P))
-    values = gap.copy()
-    if need.any():
-        ego = fcl.CollisionObject(fcl.Box(float(ego_size[0]), float(ego_size[1]), Z_EXTENT))
-        for a in np.unique(np.nonzero(need)[0]):
-            ag = fcl.CollisionObject(fcl.Box(float(agent_sizes[a, 0]), float(agent_sizes[a, 1]), Z_EXTENT))
-            for p in np.flatnonzero(need[a]):
-                ego.setTransform(fcl.Transform(_rot(ego_yaws[p]), [ego_centers[p, 0], ego_centers[p, 1], 0.0]))
-                ag.setTransform(fcl.Transform(_rot(agent_yaws[a, p]),
-                                              [agent_centers[a, p, 0], agent_centers[a, p, 1], 0.0]))
-                values[a, p] = _signed_distance(ego, ag)
-    return values, need
+    ego_centers = np.asarray(ego_centers, np.float64)
+    values, exact = box_signed_distance(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes,
+                                        exact_below)
+    thr = np.broadcast_to(exact_below, (A, P))
+    with np.errstate(invalid="ignore"):  # an infinite threshold decides nothing
+        close = exact & (np.abs(values - thr) <= CONFIRM_BAND)
+    if close.any():
+        _fcl_pairs(zip(*np.nonzero(close), strict=True), ego_centers, ego_yaws, ego_size, agent_centers,
+                   agent_yaws, agent_sizes, values)
+    return values, exact
 
 
 def min_clearance(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes,
                   bound: np.ndarray | float) -> tuple[np.ndarray, float]:
-    """Values exact wherever they could fall below `bound` (A, P), plus the exact overall minimum."""
+    """Values exact wherever they could fall below `bound` (A, P), plus the exact overall minimum (fcl's)."""
     values, exact = pair_clearance(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes,
                                    exact_below=bound)
     if values.size == 0:
         return values, np.inf
-    ego = None
-    while True:  # refine lower bounds until the smallest value is exact
-        flat = int(np.argmin(values))
-        a, p = np.unravel_index(flat, values.shape)
-        if exact[a, p]:
-            return values, float(values[a, p])
-        if ego is None:
-            ego = fcl.CollisionObject(fcl.Box(float(ego_size[0]), float(ego_size[1]), Z_EXTENT))
-        ag = fcl.CollisionObject(fcl.Box(float(agent_sizes[a, 0]), float(agent_sizes[a, 1]), Z_EXTENT))
-        ego.setTransform(fcl.Transform(_rot(ego_yaws[p]), [ego_centers[p, 0], ego_centers[p, 1], 0.0]))
-        ag.setTransform(fcl.Transform(_rot(agent_yaws[a, p]), [agent_centers[a, p, 0], agent_centers[a, p, 1], 0.0]))
-        values[a, p] = _signed_distance(ego, ag)
-        exact[a, p] = True
+    a, p = np.unravel_index(int(np.argmin(values)), values.shape)
+    reach = 1.0  # [m] every value is a lower bound at or above `bound`: make those within reach of the smallest exact
+    while not exact[a, p]:
+        lowest = float(values[a, p])
+        values, exact = box_signed_distance(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes,
+                                            lowest + reach)
+        a, p = np.unravel_index(int(np.argmin(values)), values.shape)
+        reach *= 4.0
+    _fcl_pairs([(a, p)], ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes, values)
+    return values, float(values.min())
 
 
 def trajectory_collisions(trajectory: np.ndarray, agent_centers: np.ndarray, agent_yaws: np.ndarray,

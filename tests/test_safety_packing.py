@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from safety.collision import _lower_bound, pair_clearance
+from safety.box_distance import box_signed_distance
+from safety.collision import _fcl_pairs, min_clearance, pair_clearance
 from safety.row_packing import binding_rows, pack, row_capacity
 
 
@@ -58,7 +59,7 @@ def test_packed_qp_has_the_full_qps_solution():
     assert np.allclose(solve(A, lo), solve(A_p, lo_p), atol=1e-5)
 
 
-def test_separating_axis_bound_never_exceeds_the_fcl_clearance():
+def test_numpy_box_distance_is_fcls_and_its_bounds_never_exceed_it():
     rng = np.random.default_rng(2)
     P, A = 30, 12
     ec = rng.uniform(-8, 8, (P, 2))
@@ -66,9 +67,17 @@ def test_separating_axis_bound_never_exceeds_the_fcl_clearance():
     ac = rng.uniform(-8, 8, (A, P, 2))
     ay = rng.uniform(-np.pi, np.pi, (A, P))
     sz = rng.uniform(0.5, 6.0, (A, 2))
-    lb = _lower_bound(ec, ey, (4.084, 1.85), ac, ay, sz)
-    exact, _ = pair_clearance(ec, ey, (4.084, 1.85), ac, ay, sz, exact_below=np.inf)
-    assert (lb <= exact + 1e-9).all()
-    r_ego = 0.5 * np.hypot(4.084, 1.85)
-    circle = np.linalg.norm(ac - ec[None], axis=-1) - r_ego - 0.5 * np.hypot(sz[:, 0], sz[:, 1])[:, None]
-    assert (lb > circle + 0.1).any()  # tighter than the circle bound somewhere
+    ref = np.zeros((A, P))  # fcl on every pair
+    _fcl_pairs([(a, p) for a in range(A) for p in range(P)], ec, ey, (4.084, 1.85), ac, ay, sz, ref)
+    assert (ref < 0).mean() > 0.05 and (ref > 0).mean() > 0.5  # both overlaps and gaps are exercised
+    exact, is_exact = box_signed_distance(ec, ey, (4.084, 1.85), ac, ay, sz)
+    assert is_exact.all()
+    assert np.allclose(exact, ref, atol=1e-9)
+    lb, is_exact = box_signed_distance(ec, ey, (4.084, 1.85), ac, ay, sz, exact_below=1.0)
+    assert (lb <= ref + 1e-9).all()  # a lower bound everywhere
+    assert np.allclose(lb[ref < 1.0], ref[ref < 1.0], atol=1e-9)  # exact below the threshold
+    assert (lb[~is_exact] >= 1.0).all() and not is_exact.all()
+    values, _ = pair_clearance(ec, ey, (4.084, 1.85), ac, ay, sz, exact_below=0.0)
+    assert np.allclose(values[ref < 0.0], ref[ref < 0.0], atol=1e-9)
+    _, smallest = min_clearance(ec, ey, (4.084, 1.85), ac, ay, sz, bound=-np.inf)
+    assert smallest == pytest.approx(ref.min(), abs=1e-9)  # made exact although nothing was below the bound
