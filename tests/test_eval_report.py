@@ -144,7 +144,10 @@ def test_perception_summary_from_gt_perception_is_perfect_and_detection_explaine
     per = report.summary["perception"]["ego_status"]
     assert per["map_map"] == pytest.approx(1.0)
     assert per["motion_minade_car"] == pytest.approx(0.0, abs=1e-3)
-    assert per["det_map"] is None and "v1.0-synth" in per["na"]["det_map"]
+    # the synthetic split is not one the devkit's DetectionEval knows: mAP from the records' GT, NDS explained
+    assert per["det_map_gt_classes"] == pytest.approx(1.0)
+    assert 0.0 < per["det_map"] <= 1.0
+    assert per["det_nds"] is None and "v1.0-synth" in per["na"]["det_nds"]
 
 
 def test_oracle_scenes_hold_the_gt_scene_and_the_learned_plan(world):

@@ -87,6 +87,7 @@ class PerceptionMetrics:
     map_ap: MapAP = field(default_factory=MapAP)
     motion: MotionMetrics = field(default_factory=MotionMetrics)
     detections: list[SampleDetections] = field(default_factory=list)
+    ground_truth: list[tuple[str, np.ndarray, np.ndarray]] = field(default_factory=list)  # (token, boxes, labels)
 
     @classmethod
     def from_config(cls, cfg: EvalConfig) -> PerceptionMetrics:
@@ -119,9 +120,16 @@ class PerceptionMetrics:
         self.detections.append(
             SampleDetections(record.sample_token, record.ego_to_global, pred.boxes, pred.scores, pred.labels)
         )
+        self.ground_truth.append((record.sample_token, np.asarray(record.boxes), np.asarray(record.labels)))
 
     def compute(self) -> dict[str, float]:
         return {**self.map_ap.compute(), **self.motion.compute()}
+
+    def detection_ap(self) -> dict[str, float]:
+        """Detection mAP from the records' GT (eval.metrics.detection_ap), for any split."""
+        from eval.metrics.detection_ap import detection_ap
+
+        return detection_ap(((d.sample_token, d.boxes, d.labels, d.scores) for d in self.detections), self.ground_truth)
 
     def write_detection_json(self, path: str | os.PathLike) -> Path:
         return write_results_json(path, self.detections)

@@ -1,9 +1,11 @@
 """Perception part of a report, per predictions file: map mAP, motion metrics and (optional) detection.
 
 Map AP and minADE / minFDE / MR / EPA come from `eval.metrics.perception.PerceptionMetrics`. Detection
-mAP / NDS needs the devkit's tables: it runs only where the records come from the nuScenes converter, their
+mAP / NDS by the devkit's `DetectionEval` runs where the records come from the nuScenes converter, their
 dataroot holds the dataset version's tables and the predicted tokens are exactly one official split
-(`mini_train`, `mini_val`, `train`, `val`); otherwise, or when the devkit fails, the summary says why.
+(`mini_train`, `mini_val`, `train`, `val`); otherwise (the synthetic world, custom splits) detection mAP
+comes from the records' GT with the devkit's matching and AP (eval.metrics.detection_ap) and NDS is n/a,
+with the reason in the summary.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ DEVKIT_SPLITS = {
 PERCEPTION_KEYS = ("map_map", "map_ap_divider", "map_ap_ped_crossing", "map_ap_boundary",
                    "motion_minade_car", "motion_minfde_car", "motion_mr_car", "motion_epa_car",
                    "motion_minade_pedestrian", "motion_minfde_pedestrian", "motion_mr_pedestrian",
-                   "motion_epa_pedestrian", "det_map", "det_nds")
+                   "motion_epa_pedestrian", "det_map", "det_nds", "det_map_gt_classes")
 
 
 def _devkit_split(store: RecordStore, tokens: set[str]) -> tuple[str | None, str]:
@@ -51,8 +53,11 @@ def detection_metrics(
 ) -> tuple[dict[str, float], str]:
     """(det_* numbers, "") or ({}, why they are missing); never raises."""
     eval_set, why = _devkit_split(store, set(source.tokens))
-    if eval_set is None:
-        return {}, why
+    if eval_set is None:  # mAP from the records' GT with the devkit's matching; NDS needs its tables
+        try:
+            return metrics.detection_ap(), f"NDS needs the devkit's DetectionEval, which cannot run here: {why}"
+        except Exception as e:  # noqa: BLE001 -- never fail a report over one metric
+            return {}, f"{why}; the ego-frame detection AP failed: {type(e).__name__}: {e}"
     try:
         from nuscenes import NuScenes
 

@@ -75,6 +75,7 @@ def perception_columns() -> list[Column]:
         Column("ped. minADE / minFDE [m]", ("motion_minade_pedestrian", "motion_minfde_pedestrian")),
         Column("ped. MR / EPA", ("motion_mr_pedestrian", "motion_epa_pedestrian"), "1"),
         Column("detection mAP / NDS", ("det_map", "det_nds"), "1"),
+        Column("detection mAP, classes with GT", ("det_map_gt_classes",), "1"),
     ]
 
 
