@@ -41,6 +41,19 @@ def _number(value, name: str, lo: float, hi: float) -> str | None:
     return None
 
 
+def _map_points_ok(map_points) -> bool:
+    """Every polyline valid, checked at once where all have the same number of points (the usual case)."""
+    try:
+        arr = np.asarray(map_points, dtype=np.float64)  # (M, P, 2); ragged or non-numeric input raises
+    except (TypeError, ValueError):
+        return False
+    if arr.ndim != 3 or arr.shape[1] < 2 or arr.shape[2] != 2 or not np.isfinite(arr).all():
+        return False
+    if np.abs(arr).max() > MAX_COORD:
+        return False
+    return bool((np.linalg.norm(np.diff(arr, axis=1), axis=2).sum(1) >= 1e-6).all())
+
+
 def validate_input(inp: FilterInput) -> str | None:
     """The first problem found, naming the field, or None when the input is usable."""
     if not isinstance(inp, FilterInput):
@@ -107,7 +120,9 @@ def validate_input(inp: FilterInput) -> str | None:
         return msg
     if ((mscores < 0) | (mscores > 1)).any():
         return "map.score: outside [0, 1]"
-    for i, pts in enumerate(inp.map_points):
+    if M and _map_points_ok(inp.map_points):
+        return None
+    for i, pts in enumerate(inp.map_points):  # find the first bad element and name it
         arr, msg = _array(pts, f"map[{i}].points", (None, 2))
         if msg:
             return msg
