@@ -21,9 +21,13 @@ class LossConfig:
     motion_reg: float = 0.2  # L1 on the best (winner-takes-all) mode
     motion_cls: float = 0.2  # focal loss on the mode scores
     plan_l1: float = 1.0  # imitation on the commanded plan
+    map_seg: float = 1.0  # auxiliary BEV map segmentation (model.map_seg_aux only; not the paper)
+    agent_heatmap: float = 1.0  # dense proposal heatmap (model.agent_query_init = "heatmap" only; not the paper)
     plan_col: float = 1.0  # ego-agent collision constraint
     plan_bound: float = 1.0  # ego-boundary overstepping constraint
     plan_dir: float = 0.5  # ego-lane direction constraint
+    heatmap_sigma: float = 1.0  # [BEV cells] Gaussian spread of the heatmap targets
+    map_seg_radius: float = 1.0  # [m] a cell is on a polyline when its centre is this close
     deep_supervision: bool = True  # also supervise every earlier decoder layer (same weights)
     # --- focal loss and matching -------------------------------------------------------------------------
     focal_alpha: float = 0.25
@@ -45,6 +49,10 @@ class LossConfig:
     def __post_init__(self) -> None:
         if len(self.box_code_weights) != 10:
             raise ValueError(f"loss.box_code_weights has {len(self.box_code_weights)} entries; the box code has 10")
+        if self.map_seg_radius <= 0:
+            raise ValueError(f"loss.map_seg_radius = {self.map_seg_radius} must be > 0")
+        if self.heatmap_sigma <= 0:
+            raise ValueError(f"loss.heatmap_sigma = {self.heatmap_sigma} must be > 0")
         for name in ("agent_range", "col_lateral", "col_longitudinal", "bound_dist", "dir_range"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"loss.{name} = {getattr(self, name)} must be > 0")

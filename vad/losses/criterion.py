@@ -1,6 +1,6 @@
 """`Criterion`: every loss term of VAD, named in one dict and weighted in one place (vad.losses.config).
 
-Terms: agent_cls, agent_box, map_cls, map_pts, map_dir (final decoder layer; earlier layers as
+Terms: agent_cls, agent_box, agent_heatmap (heatmap query proposals only), map_seg (auxiliary map segmentation only), map_cls, map_pts, map_dir (final decoder layer; earlier layers as
 `<term>.d<i>` with deep supervision), motion_reg, motion_cls, plan_l1, plan_col, plan_bound, plan_dir, and
 "total" (their sum). A non-finite total stops with an error naming the first non-finite term.
 """
@@ -15,8 +15,10 @@ from vad.conventions import MapClass
 from vad.data.sample import Targets
 from vad.losses.agent_loss import agent_losses, match_agents
 from vad.losses.config import LossConfig
+from vad.losses.heatmap_loss import heatmap_loss
 from vad.losses.imitation import imitation_loss
 from vad.losses.map_loss import map_losses, match_map
+from vad.losses.map_seg_loss import map_seg_loss
 from vad.losses.motion_loss import motion_losses
 from vad.losses.planning_constraints import boundary_loss, collision_loss, direction_loss
 from vad.model.prediction import Prediction
@@ -36,7 +38,7 @@ class Criterion(nn.Module):
         return {
             "agent_cls": c.agent_cls, "agent_box": c.agent_box,
             "map_cls": c.map_cls, "map_pts": c.map_pts, "map_dir": c.map_dir,
-            "motion_reg": c.motion_reg, "motion_cls": c.motion_cls,
+            "motion_reg": c.motion_reg, "motion_cls": c.motion_cls, "agent_heatmap": c.agent_heatmap, "map_seg": c.map_seg,
             "plan_l1": c.plan_l1, "plan_col": c.plan_col, "plan_bound": c.plan_bound, "plan_dir": c.plan_dir,
         }  # fmt: skip
 
@@ -58,6 +60,12 @@ class Criterion(nn.Module):
             for k, v in agent_losses(agent_logits[i], agent_codes[i], t.boxes, t.labels, m, c).items():
                 terms[f"agent_{k}{suffix}"] = v
             last_matches = m
+        if "agent_heatmap" in pred.aux:
+            terms["agent_heatmap"] = heatmap_loss(pred.aux["agent_heatmap"], t.boxes, t.labels, t.agent_mask,
+                                                  c.heatmap_sigma)
+        if "map_seg" in pred.aux:
+            terms["map_seg"] = map_seg_loss(pred.aux["map_seg"], t.map_points, t.map_labels, t.map_mask,
+                                            c.map_seg_radius, c.focal_alpha, c.focal_gamma)
         for i in range(len(map_points)):
             if i < len(map_points) - 1 and not c.deep_supervision:
                 continue

@@ -1,6 +1,7 @@
 """Agent head: DETR-style queries decoded on the BEV with deformable attention and iterative box refinement.
 
-Each layer predicts class logits and a box code (vad.model.box_code); the box centre is refined in
+The queries are the paper's learned embeddings, or (`model.agent_query_init = "heatmap"`) proposals at the
+peaks of a dense BEV heatmap (vad.model.bev_heatmap). Each layer predicts class logits and a box code (vad.model.box_code); the box centre is refined in
 inverse-sigmoid space around the layer's reference point, which then moves there (detached) for the next
 layer. Every layer's outputs are kept for deep supervision.
 """
@@ -14,6 +15,7 @@ from torch import Tensor, nn
 
 from vad.conventions import DETECTION_CLASSES
 from vad.model.bev_grid import denormalize_xy, inverse_sigmoid, to_grid
+from vad.model.bev_heatmap import HeatmapProposals
 from vad.model.box_code import CODE_DIM, Code, decode_boxes
 from vad.model.config import ModelConfig
 from vad.model.decoder_layer import BEVDecoderLayer
@@ -26,6 +28,7 @@ class AgentOutput:
     class_logits: list[Tensor]  # per layer (B, Q_a, 10)
     codes: list[Tensor]  # per layer (B, Q_a, 10) box code, x/y in metres
     boxes: Tensor  # (B, Q_a, 9) last layer, decoded
+    heatmap: Tensor | None = None  # (B, 10, H, W) proposal logits (agent_query_init = "heatmap"), else None
 
 
 class AgentHead(nn.Module):
@@ -33,8 +36,11 @@ class AgentHead(nn.Module):
         super().__init__()
         d = cfg.embed_dims
         self.bev_shape = tuple(cfg.bev_size)
-        self.query_embed = nn.Embedding(cfg.num_agent_queries, 2 * d)  # (content, position)
-        self.reference = nn.Linear(d, 2)
+        if cfg.agent_query_init == "heatmap":  # queries seeded at the BEV heatmap's peaks (vad.model.bev_heatmap)
+            self.proposals = HeatmapProposals(d, len(DETECTION_CLASSES), cfg.num_agent_queries, self.bev_shape)
+        else:  # the paper's learned queries
+            self.query_embed = nn.Embedding(cfg.num_agent_queries, 2 * d)  # (content, position)
+            self.reference = nn.Linear(d, 2)
         self.layers = nn.ModuleList([BEVDecoderLayer(cfg) for _ in range(cfg.decoder_layers)])
         self.cls_branches = nn.ModuleList([MLP(d, d, len(DETECTION_CLASSES)) for _ in self.layers])
         self.reg_branches = nn.ModuleList([MLP(d, d, CODE_DIM) for _ in self.layers])
@@ -44,9 +50,14 @@ class AgentHead(nn.Module):
 
     def forward(self, bev: Tensor) -> AgentOutput:  # bev (B, H*W, D)
         b = bev.shape[0]
-        pos, tgt = self.query_embed.weight.to(bev.dtype).chunk(2, -1)
-        pos, tgt = pos[None].expand(b, -1, -1), tgt[None].expand(b, -1, -1)
-        ref = self.reference(pos).sigmoid()  # (B, Q, 2) normalised (x, y)
+        heatmap = None
+        if hasattr(self, "proposals"):
+            prop = self.proposals(bev)
+            tgt, pos, ref, heatmap = prop.content, prop.position, prop.reference, prop.heatmap
+        else:
+            pos, tgt = self.query_embed.weight.to(bev.dtype).chunk(2, -1)
+            pos, tgt = pos[None].expand(b, -1, -1), tgt[None].expand(b, -1, -1)
+            ref = self.reference(pos).sigmoid()  # (B, Q, 2) normalised (x, y)
         logits, codes = [], []
         for layer, cls_branch, reg_branch in zip(self.layers, self.cls_branches, self.reg_branches, strict=True):
             tgt = layer(tgt, pos, to_grid(ref), bev, self.bev_shape)
@@ -56,4 +67,4 @@ class AgentHead(nn.Module):
             codes.append(torch.cat([xy, delta[..., Code.Z :]], -1))
             logits.append(cls_branch(tgt))
             ref = new_ref.detach()
-        return AgentOutput(features=tgt, class_logits=logits, codes=codes, boxes=decode_boxes(codes[-1]))
+        return AgentOutput(features=tgt, class_logits=logits, codes=codes, boxes=decode_boxes(codes[-1]), heatmap=heatmap)

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 BACKBONES = ("resnet18", "resnet34", "resnet50", "resnet101")
 PLAN_PRIORS = ("none", "constant_velocity", "ctra")  # vad.model.kinematic_prior
+AGENT_QUERY_INITS = ("learned", "heatmap")  # vad.model.agent_head, vad.model.bev_heatmap
 
 
 @dataclass(frozen=True)
@@ -36,8 +37,12 @@ class ModelConfig:
     decoder_layers: int = 6
     decoder_points: int = 4  # deformable sampling points per head on the BEV
     num_agent_queries: int = 300
+    # "learned": the paper's learned query embeddings (DETR). "heatmap": queries seeded at the peaks of a
+    # densely supervised BEV heatmap (vad.model.bev_heatmap; loss.agent_heatmap weights its loss)
+    agent_query_init: str = "learned"
     num_map_queries: int = 100
     map_points: int = 20  # points per polyline query (vad.conventions.MAP_POINTS)
+    map_seg_aux: bool = False  # auxiliary dense BEV map segmentation (vad.model.bev_map_seg; not the paper)
     # --- motion and planning -----------------------------------------------------------------------------
     num_modes: int = 6
     motion_layers: int = 1  # agent-agent and agent-map interaction layers
@@ -63,6 +68,10 @@ class ModelConfig:
             )
         if self.plan_prior not in PLAN_PRIORS:
             raise ValueError(f"model.plan_prior = {self.plan_prior!r}; valid choices: {', '.join(PLAN_PRIORS)}")
+        if self.agent_query_init not in AGENT_QUERY_INITS:
+            raise ValueError(
+                f"model.agent_query_init = {self.agent_query_init!r}; valid choices: {', '.join(AGENT_QUERY_INITS)}"
+            )
         if self.plan_prior != "none" and not self.use_ego_status:
             raise ValueError(
                 f"model.plan_prior = {self.plan_prior!r} needs model.use_ego_status = true (the prior is the "
