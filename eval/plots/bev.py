@@ -3,7 +3,8 @@
 Drawn in the t0 ego frame with x forward pointing up and y left pointing left (the usual BEV convention):
 matplotlib's horizontal axis carries y (inverted) and the vertical axis x, both in metres.
 GT map thin grey (boundary solid, divider dashed, crossing dotted), predicted map (score >= 0.5) coloured by class; GT boxes black with dotted futures,
-predicted boxes (score >= 0.5) purple with their most probable mode dashed; the ego footprint at t0 filled;
+predicted boxes (score >= 0.5) purple with their most probable mode dashed, those from 0.3 to 0.5 faint
+and dashed without futures; the ego footprint at t0 filled;
 the GT ego path, the raw plan and each filtered plan with their footprints at the last waypoint.
 """
 
@@ -16,7 +17,8 @@ import numpy as np
 from eval.metrics.plan_geometry import box_corners, ego_boxes
 from vad.conventions import MAP_CLASS_NAMES, Box
 
-SCORE_THRESHOLD = 0.5  # predicted agents / map elements drawn from this confidence
+SCORE_THRESHOLD = 0.5  # predicted agents / map elements drawn from this confidence (the paper's and the filter's)
+LOW_SCORE_THRESHOLD = 0.3  # agents from here up to SCORE_THRESHOLD drawn faint and dashed, without futures
 MAP_COLOURS = {"divider": "tab:orange", "ped_crossing": "tab:cyan", "boundary": "tab:red"}
 GT_MAP_STYLE = {"divider": ("0.55", "--"), "ped_crossing": ("0.55", ":"), "boundary": ("0.3", "-")}  # thin, grey
 PLAN_COLOURS = ("tab:green", "tab:olive", "tab:pink", "tab:brown", "tab:gray")  # filtered plans, in order
@@ -74,9 +76,14 @@ def draw_bev(
             ax.plot(*_xy(fut), color=GT_COLOUR, lw=0.8, ls=":", label=label("GT agent future"), zorder=4)
     if pred_line is not None:
         for a in pred_line.get("agents", []):
-            if a.get("score", 0.0) < SCORE_THRESHOLD:
+            score = a.get("score", 0.0)
+            if score < LOW_SCORE_THRESHOLD:
                 continue
             bev = np.asarray(a["box"], dtype=np.float64)
+            if score < SCORE_THRESHOLD:  # below the filter's threshold: shown, not used
+                _polygon(ax, box_corners(bev), fill=False, ec=PRED_COLOUR, lw=0.8, ls="--", alpha=0.5,
+                         label=label("pred. agent (0.3 <= score < 0.5)"), zorder=5)
+                continue
             _polygon(ax, box_corners(bev), fill=False, ec=PRED_COLOUR, lw=1.2, label=label("pred. agent (score >= 0.5)"),
                      zorder=5)
             modes = a.get("modes", [])
