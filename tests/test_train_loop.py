@@ -21,7 +21,7 @@ from vad.train.checkpoint import CheckpointError, load_checkpoint, save_checkpoi
 
 REPO = Path(__file__).resolve().parents[1]
 # a small nano: fast on 2 cores, still every head and the temporal queue
-SMALL = ["data.image_size=[96,64]", "train.val_split=train", "train.val_max_samples=2", "train.log_every=1",
+SMALL = ["data.image_size=[96,64]", "data.queue_length=1", "train.val_split=train", "train.val_max_samples=2", "train.log_every=1",
          "model.backbone_norm_eval=true", "data.augment=false"]
 
 
