@@ -9,7 +9,7 @@ from dataclasses import dataclass
 class DemoConfig:
     preset: str = "configs/nano.toml"  # model preset trained by the demo (relative to the repository)
     scenes: int = 30  # synthetic scenes (~20 s each; every 5th is a validation scene)
-    image_size: tuple[int, int] = (224, 128)  # (W, H) [px] rendered (the nano input size: no resizing)
+    image_size: tuple[int, int] = (224, 128)  # (W, H) [px] rendered; the loader resizes to the preset's input
     train_minutes: float = 20.0  # [min] training budget per model variant (the two train side by side)
     backends: tuple[str, ...] = ("qp", "nlp")
     quick_scenes: int = 2

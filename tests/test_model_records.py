@@ -22,7 +22,8 @@ def batch(tmp_path_factory):
     root = tiny.write_tiny_dataset(tmp_path_factory.mktemp("tiny_model"))
     out = tmp_path_factory.mktemp("rec_model") / "records"
     convert_dataset(root, tiny.VERSION, out, progress=False)
-    cfg = resolve_config([CONFIGS / "nano.toml"], ["data.image_size=[96, 64]", "data.max_agents=5", "data.max_map=6"])
+    cfg = resolve_config([CONFIGS / "nano.toml"], ["data.image_size=[96, 64]", "data.max_agents=5", "data.max_map=6",
+                                                   "data.queue_length=1"])  # a previous frame in the batch
     ds = RecordDataset(out, "train", cfg.data, train=False)
     return cfg, next(iter(build_dataloader(ds, cfg.data, batch_size=2, shuffle=False)))
 

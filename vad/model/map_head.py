@@ -13,6 +13,7 @@ from torch import Tensor, nn
 
 from vad.conventions import MAP_CLASS_NAMES
 from vad.model.bev_grid import denormalize_xy, inverse_sigmoid, to_grid
+from vad.model.bev_map_seg import BEVMapSegmentation
 from vad.model.config import ModelConfig
 from vad.model.decoder_layer import BEVDecoderLayer
 from vad.model.mlp import MLP
@@ -23,6 +24,7 @@ class MapOutput:
     features: Tensor  # (B, Q_m, D) last-layer instance features (mean over points)
     class_logits: list[Tensor]  # per layer (B, Q_m, 3)
     points: list[Tensor]  # per layer (B, Q_m, P, 2) [m]
+    segmentation: Tensor | None = None  # (B, 3, H, W) auxiliary BEV map logits (model.map_seg_aux), else None
 
 
 class MapHead(nn.Module):
@@ -34,6 +36,8 @@ class MapHead(nn.Module):
         self.instance_embed = nn.Embedding(cfg.num_map_queries, 2 * d)
         self.point_embed = nn.Embedding(cfg.map_points, 2 * d)
         self.reference = nn.Linear(d, 2)
+        # auxiliary dense map segmentation of the BEV (vad.model.bev_map_seg); the queries do not read it
+        self.segmentation = BEVMapSegmentation(d, self.bev_shape) if cfg.map_seg_aux else None
         self.layers = nn.ModuleList([BEVDecoderLayer(cfg) for _ in range(cfg.decoder_layers)])
         self.cls_branches = nn.ModuleList([MLP(d, d, len(MAP_CLASS_NAMES)) for _ in self.layers])
         self.reg_branches = nn.ModuleList([MLP(d, d, 2) for _ in self.layers])
@@ -55,4 +59,6 @@ class MapHead(nn.Module):
             points.append(denormalize_xy(new_ref).view(b, qm, p, 2))
             logits.append(cls_branch(tgt.view(b, qm, p, -1).mean(2)))
             ref = new_ref.detach()
-        return MapOutput(features=tgt.view(b, qm, p, -1).mean(2), class_logits=logits, points=points)
+        seg = self.segmentation(bev) if self.segmentation is not None else None
+        return MapOutput(features=tgt.view(b, qm, p, -1).mean(2), class_logits=logits, points=points,
+                         segmentation=seg)

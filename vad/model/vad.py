@@ -16,7 +16,6 @@ from vad.model.agent_head import AgentHead
 from vad.model.backbone import Backbone
 from vad.model.bev_align import align_bev
 from vad.model.bev_encoder import BEVEncoder
-from vad.model.bev_map_seg import BEVMapSegmentation
 from vad.model.config import ModelConfig
 from vad.model.map_head import MapHead
 from vad.model.motion_head import MotionHead
@@ -33,7 +32,6 @@ class VAD(nn.Module):
         self.backbone = Backbone(cfg)
         self.bev_encoder = BEVEncoder(cfg)
         self.agent_head = AgentHead(cfg)
-        self.map_seg = BEVMapSegmentation(cfg.embed_dims, tuple(cfg.bev_size)) if cfg.map_seg_aux else None
         self.map_head = MapHead(cfg)
         self.motion_head = MotionHead(cfg)
         self.planning_head = PlanningHead(cfg)
@@ -109,6 +107,6 @@ class VAD(nn.Module):
                 "map_points": [f(x) for x in maps.points],  # per decoder layer (B, Q_m, P, 2) [m]
                 "motion_offsets": f(motion.offsets),  # (B, Q_a, K, T_f, 2) [m] relative to the predicted centre
                 **({"agent_heatmap": f(agents.heatmap)} if agents.heatmap is not None else {}),  # (B, 10, H, W)
-                **({"map_seg": f(self.map_seg(tokens))} if self.map_seg is not None else {}),  # (B, 3, H, W)
+                **({"map_seg": f(maps.segmentation)} if maps.segmentation is not None else {}),  # (B, 3, H, W)
             },
         )
