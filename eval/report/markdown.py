@@ -69,7 +69,8 @@ def report_markdown(summary: dict[str, Any], plots: list[Path], out_dir: Path) -
     lines += ["## Perception (per predictions file)", "",
               markdown_table(summary["perception"], perception_columns(), "predictions"), "",
               "Map AP by Chamfer distance at 0.5 / 1.0 / 1.5 m (MapTR / VAD); motion metrics as VAD defines them; "
-              "detection through the nuScenes devkit's DetectionEval.", ""]
+              "detection mAP by the nuScenes devkit's DetectionEval on an official split, else from the records' GT with "
+              "the devkit's matching and AP (docs/metrics.md).", ""]
     if plots:
         lines += ["## Plots", ""]
         lines += [f"![{p.stem}]({p.relative_to(out_dir).as_posix()})" for p in plots]
