@@ -42,7 +42,8 @@ def _corner_distance(rel: np.ndarray, cos: np.ndarray, sin: np.ndarray, hl, hw) 
 
 def box_signed_distance(ego_centers: np.ndarray, ego_yaws: np.ndarray, ego_size: tuple[float, float],
                         agent_centers: np.ndarray, agent_yaws: np.ndarray, agent_sizes: np.ndarray,
-                        exact_below: np.ndarray | float = np.inf) -> tuple[np.ndarray, np.ndarray]:
+                        exact_below: np.ndarray | float = np.inf, exact_min: bool = False
+                        ) -> tuple[np.ndarray, np.ndarray]:
     """Signed distance between the ego box at P poses and A agent boxes at the same P instants.
 
     ego_centers (P, 2) [m] box centres, ego_yaws (P,) [rad], ego_size (length, width) [m];
@@ -51,6 +52,7 @@ def box_signed_distance(ego_centers: np.ndarray, ego_yaws: np.ndarray, ego_size:
     touching; negative: minus the penetration depth. Overlaps are always exact; a separated pair is exact
     where a lower bound of its gap (the separating-axis gap, or the enclosing circles' gap) falls below
     `exact_below` (broadcast to (A, P)), elsewhere its value is that lower bound, already >= exact_below.
+    `exact_min`: also make the overall minimum exact (the pairs whose bound lies near the smallest value).
     """
     agent_centers = np.asarray(agent_centers, np.float64)
     A, P = agent_centers.shape[:2]
@@ -68,15 +70,25 @@ def box_signed_distance(ego_centers: np.ndarray, ego_yaws: np.ndarray, ego_size:
     depth = _depth(d, ce, se, el, ew, ca, sa, al, aw)  # (A, P)
     circle = np.linalg.norm(d, axis=-1) - np.hypot(el, ew) - np.hypot(al, aw)
     values = np.where(depth >= 0.0, -depth, np.maximum(-depth, circle))
-    refine = (depth < 0.0) & (values < np.broadcast_to(exact_below, (A, P)))
-    if refine.any():  # separated and possibly below the threshold: a corner of one box is closest to the other
-        ia, ip = np.nonzero(refine)
-        e_ctr, e_yaw = ego_centers[ip], ego_yaws[ip]
-        a_ctr, a_yaw = agent_centers[ia, ip], agent_yaws[ia, ip]
-        n = len(ip)
-        ego_c = box_corners(e_ctr, e_yaw, np.full(n, ego_size[0]), np.full(n, ego_size[1]))  # (n, 4, 2)
-        ag_c = box_corners(a_ctr, a_yaw, sizes[ia, 0], sizes[ia, 1])
-        values[ia, ip] = np.minimum(
-            _corner_distance(ego_c - a_ctr[:, None], np.cos(a_yaw), np.sin(a_yaw), al[ia, 0], aw[ia, 0]),
-            _corner_distance(ag_c - e_ctr[:, None], np.cos(e_yaw), np.sin(e_yaw), np.full(n, el), np.full(n, ew)))
-    return values, (depth >= 0.0) | refine
+    exact = depth >= 0.0  # overlaps (and touching) are exact already
+    refine = ~exact & (values < np.broadcast_to(exact_below, (A, P)))
+    reach = 1.0  # [m] exact_min: bounds within this of the smallest value are refined, growing until it is exact
+    while True:
+        if refine.any():  # separated and possibly below the threshold: a corner of one box is closest to the other
+            ia, ip = np.nonzero(refine)
+            e_ctr, e_yaw = ego_centers[ip], ego_yaws[ip]
+            a_ctr, a_yaw = agent_centers[ia, ip], agent_yaws[ia, ip]
+            n = len(ip)
+            ego_c = box_corners(e_ctr, e_yaw, np.full(n, ego_size[0]), np.full(n, ego_size[1]))  # (n, 4, 2)
+            ag_c = box_corners(a_ctr, a_yaw, sizes[ia, 0], sizes[ia, 1])
+            values[ia, ip] = np.minimum(
+                _corner_distance(ego_c - a_ctr[:, None], np.cos(a_yaw), np.sin(a_yaw), al[ia, 0], aw[ia, 0]),
+                _corner_distance(ag_c - e_ctr[:, None], np.cos(e_yaw), np.sin(e_yaw), np.full(n, el), np.full(n, ew)))
+            exact |= refine
+        if not exact_min:
+            return values, exact
+        lowest = np.unravel_index(int(np.argmin(values)), values.shape)
+        if exact[lowest]:
+            return values, exact
+        refine = ~exact & (values < values[lowest] + reach)
+        reach *= 4.0

@@ -49,15 +49,16 @@ def _fcl_pairs(pairs, ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws
 
 def pair_clearance(ego_centers: np.ndarray, ego_yaws: np.ndarray, ego_size: tuple[float, float],
                    agent_centers: np.ndarray, agent_yaws: np.ndarray, agent_sizes: np.ndarray,
-                   exact_below: np.ndarray | float = np.inf) -> tuple[np.ndarray, np.ndarray]:
+                   exact_below: np.ndarray | float = np.inf, exact_min: bool = False
+                   ) -> tuple[np.ndarray, np.ndarray]:
     """Signed clearance between the ego box at P poses and A agent boxes at the same P instants.
 
     ego_centers (P, 2) [m] box centres, ego_yaws (P,) [rad], ego_size (length, width) [m];
     agent_centers (A, P, 2), agent_yaws (A, P), agent_sizes (A, 2).
     The exact rectangle distance (safety.box_distance) wherever a lower bound falls below `exact_below`
     (broadcast to (A, P)); fcl recomputes the pairs within CONFIRM_BAND of that threshold, where the
-    decision hangs on the value. Returns (values (A, P) [m], exact (A, P) bool): where not exact, the value
-    is a lower bound that is already >= exact_below.
+    decision hangs on the value; `exact_min` also makes the overall minimum exact. Returns (values (A, P)
+    [m], exact (A, P) bool): where not exact, the value is a lower bound that is already >= exact_below.
     """
     agent_centers = np.asarray(agent_centers, np.float64)
     A, P = agent_centers.shape[:2]
@@ -65,7 +66,7 @@ def pair_clearance(ego_centers: np.ndarray, ego_yaws: np.ndarray, ego_size: tupl
         return np.zeros((A, P)), np.ones((A, P), bool)
     ego_centers = np.asarray(ego_centers, np.float64)
     values, exact = box_signed_distance(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes,
-                                        exact_below)
+                                        exact_below, exact_min)
     thr = np.broadcast_to(exact_below, (A, P))
     with np.errstate(invalid="ignore"):  # an infinite threshold decides nothing
         close = exact & (np.abs(values - thr) <= CONFIRM_BAND)
@@ -78,18 +79,11 @@ def pair_clearance(ego_centers: np.ndarray, ego_yaws: np.ndarray, ego_size: tupl
 def min_clearance(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes,
                   bound: np.ndarray | float) -> tuple[np.ndarray, float]:
     """Values exact wherever they could fall below `bound` (A, P), plus the exact overall minimum (fcl's)."""
-    values, exact = pair_clearance(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes,
-                                   exact_below=bound)
+    values, _ = pair_clearance(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes,
+                               exact_below=bound, exact_min=True)
     if values.size == 0:
         return values, np.inf
     a, p = np.unravel_index(int(np.argmin(values)), values.shape)
-    reach = 1.0  # [m] every value is a lower bound at or above `bound`: make those within reach of the smallest exact
-    while not exact[a, p]:
-        lowest = float(values[a, p])
-        values, exact = box_signed_distance(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes,
-                                            lowest + reach)
-        a, p = np.unravel_index(int(np.argmin(values)), values.shape)
-        reach *= 4.0
     _fcl_pairs([(a, p)], ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes, values)
     return values, float(values.min())
 

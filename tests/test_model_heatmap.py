@@ -3,8 +3,8 @@
 import pytest
 import torch
 from torch import nn
+from vad_model_cases import nano_loss_terms
 
-from vad.config import resolve_config
 from vad.conventions import BOX_DIM, X_RANGE, Y_RANGE, Box
 from vad.losses.heatmap_loss import heatmap_loss, heatmap_targets
 from vad.model.bev_heatmap import HeatmapProposals
@@ -73,16 +73,7 @@ def test_proposals_sit_at_the_heatmap_peaks_with_their_class():
 def test_config_checks_the_query_init_and_only_the_heatmap_model_has_the_term():
     with pytest.raises(ValueError, match="agent_query_init"):
         ModelConfig(agent_query_init="anchors")
-    from tests.vad_model_cases import one_thread, toy_targets
-    from vad.losses.criterion import build_criterion
-    from vad.model import build_model
-    from vad.model.example_inputs import example_inputs
-
     for init, has in (("heatmap", True), ("learned", False)):
-        cfg = resolve_config(["configs/nano.toml"], [f"model.agent_query_init={init}"])
-        with one_thread():
-            torch.manual_seed(0)
-            model, crit = build_model(cfg), build_criterion(cfg)
-            terms = crit(model(example_inputs(1, cfg.data.queue_length + 1, tuple(cfg.data.image_size))), toy_targets())
+        terms = nano_loss_terms([f"model.agent_query_init={init}"])
         assert ("agent_heatmap" in terms) is has
         assert torch.isfinite(terms["total"])

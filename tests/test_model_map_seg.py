@@ -1,8 +1,8 @@
 """Auxiliary BEV map segmentation (model.map_seg_aux): rasterised targets and the loss term."""
 
 import torch
+from vad_model_cases import nano_loss_terms
 
-from vad.config import resolve_config
 from vad.conventions import MapClass
 from vad.losses.map_seg_loss import map_seg_loss, map_seg_targets
 from vad.model.bev_grid import cell_centers
@@ -30,16 +30,7 @@ def test_targets_mark_the_cells_a_polyline_passes_within_the_radius():
 
 
 def test_the_term_exists_only_with_the_head():
-    from tests.vad_model_cases import one_thread, toy_targets
-    from vad.losses.criterion import build_criterion
-    from vad.model import build_model
-    from vad.model.example_inputs import example_inputs
-
     for on in (True, False):
-        cfg = resolve_config(["configs/nano.toml"], [f"model.map_seg_aux={'true' if on else 'false'}"])
-        with one_thread():
-            torch.manual_seed(0)
-            model, crit = build_model(cfg), build_criterion(cfg)
-            terms = crit(model(example_inputs(1, cfg.data.queue_length + 1, tuple(cfg.data.image_size))), toy_targets())
+        terms = nano_loss_terms([f"model.map_seg_aux={'true' if on else 'false'}"])
         assert ("map_seg" in terms) is on
         assert torch.isfinite(terms["total"])

@@ -77,3 +77,20 @@ def one_thread():
         yield
     finally:
         torch.set_num_threads(threads)
+
+
+def nano_loss_terms(sets: list[str]) -> dict:
+    """The weighted loss terms of a seeded nano (with `sets`) on example inputs and the toy targets."""
+    from pathlib import Path
+
+    from vad.config import resolve_config
+    from vad.losses.criterion import build_criterion
+    from vad.model import build_model
+    from vad.model.example_inputs import example_inputs
+
+    cfg = resolve_config([Path(__file__).resolve().parents[1] / "configs" / "nano.toml"], sets)
+    with one_thread():
+        torch.manual_seed(0)
+        model, criterion = build_model(cfg), build_criterion(cfg)
+        inputs = example_inputs(1, cfg.data.queue_length + 1, tuple(cfg.data.image_size))
+        return criterion(model(inputs), toy_targets())

@@ -1,8 +1,9 @@
 """`Criterion`: every loss term of VAD, named in one dict and weighted in one place (vad.losses.config).
 
-Terms: agent_cls, agent_box, agent_heatmap (heatmap query proposals only), map_seg (auxiliary map segmentation only), map_cls, map_pts, map_dir (final decoder layer; earlier layers as
-`<term>.d<i>` with deep supervision), motion_reg, motion_cls, plan_l1, plan_col, plan_bound, plan_dir, and
-"total" (their sum). A non-finite total stops with an error naming the first non-finite term.
+Terms: agent_cls, agent_box, map_cls, map_pts, map_dir (final decoder layer; earlier layers as
+`<term>.d<i>` with deep supervision), motion_reg, motion_cls, plan_l1, plan_col, plan_bound, plan_dir, the
+dense terms of the optional heads (agent_heatmap with heatmap query proposals, map_seg with the auxiliary
+map segmentation), and "total" (their sum). A non-finite total stops with an error naming the first non-finite term.
 """
 
 from __future__ import annotations

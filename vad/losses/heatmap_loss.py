@@ -11,8 +11,9 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from vad.conventions import X_RANGE, Y_RANGE, Box
+from vad.conventions import Box
 from vad.losses.normalizer import global_count
+from vad.model.bev_grid import normalize_xy
 
 
 def heatmap_targets(boxes: Tensor, labels: Tensor, mask: Tensor, shape: tuple[int, int, int], sigma: float
@@ -21,8 +22,8 @@ def heatmap_targets(boxes: Tensor, labels: Tensor, mask: Tensor, shape: tuple[in
     `shape` = (C, H, W); agents outside the BEV range are left out."""
     c, h, w = shape
     b = boxes.shape[0]
-    row = torch.floor((boxes[..., Box.X] - X_RANGE[0]) / (X_RANGE[1] - X_RANGE[0]) * h).long()  # (B, A)
-    col = torch.floor((boxes[..., Box.Y] - Y_RANGE[0]) / (Y_RANGE[1] - Y_RANGE[0]) * w).long()
+    uv = normalize_xy(boxes[..., [Box.X, Box.Y]])  # (B, A, 2) in [0, 1] over the perception range
+    row, col = torch.floor(uv[..., 0] * h).long(), torch.floor(uv[..., 1] * w).long()
     keep = mask & (row >= 0) & (row < h) & (col >= 0) & (col < w)
     rr = torch.arange(h, device=boxes.device).view(1, 1, h, 1)
     cc = torch.arange(w, device=boxes.device).view(1, 1, 1, w)

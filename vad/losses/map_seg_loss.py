@@ -1,4 +1,5 @@
-"""Loss of the auxiliary BEV map segmentation (vad.model.bev_map_seg): sigmoid focal per cell and class.
+"""Loss of the auxiliary BEV map segmentation (model.map_seg_aux: a vad.model.dense_bev_head in the map head):
+sigmoid focal per cell and class.
 
 Target: a cell is positive for a map class where a ground-truth polyline of that class passes within
 `loss.map_seg_radius` of the cell centre (its outline for a crossing). The focal loss is summed over cells

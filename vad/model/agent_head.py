@@ -1,9 +1,9 @@
 """Agent head: DETR-style queries decoded on the BEV with deformable attention and iterative box refinement.
 
 The queries are the paper's learned embeddings, or (`model.agent_query_init = "heatmap"`) proposals at the
-peaks of a dense BEV heatmap (vad.model.bev_heatmap). Each layer predicts class logits and a box code (vad.model.box_code); the box centre is refined in
-inverse-sigmoid space around the layer's reference point, which then moves there (detached) for the next
-layer. Every layer's outputs are kept for deep supervision.
+peaks of a dense BEV heatmap (vad.model.bev_heatmap). Each layer predicts class logits and a box code
+(vad.model.box_code); the box centre is refined in inverse-sigmoid space around the layer's reference point,
+which then moves there (detached) for the next layer. Every layer's outputs are kept for deep supervision.
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ class AgentHead(nn.Module):
         super().__init__()
         d = cfg.embed_dims
         self.bev_shape = tuple(cfg.bev_size)
+        self.proposals = None
         if cfg.agent_query_init == "heatmap":  # queries seeded at the BEV heatmap's peaks (vad.model.bev_heatmap)
             self.proposals = HeatmapProposals(d, len(DETECTION_CLASSES), cfg.num_agent_queries, self.bev_shape)
         else:  # the paper's learned queries
@@ -51,7 +52,7 @@ class AgentHead(nn.Module):
     def forward(self, bev: Tensor) -> AgentOutput:  # bev (B, H*W, D)
         b = bev.shape[0]
         heatmap = None
-        if hasattr(self, "proposals"):
+        if self.proposals is not None:
             prop = self.proposals(bev)
             tgt, pos, ref, heatmap = prop.content, prop.position, prop.reference, prop.heatmap
         else:
@@ -67,4 +68,5 @@ class AgentHead(nn.Module):
             codes.append(torch.cat([xy, delta[..., Code.Z :]], -1))
             logits.append(cls_branch(tgt))
             ref = new_ref.detach()
-        return AgentOutput(features=tgt, class_logits=logits, codes=codes, boxes=decode_boxes(codes[-1]), heatmap=heatmap)
+        return AgentOutput(features=tgt, class_logits=logits, codes=codes, boxes=decode_boxes(codes[-1]),
+                           heatmap=heatmap)

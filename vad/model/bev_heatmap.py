@@ -16,6 +16,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from vad.model.dense_bev_head import DenseBEVHead
 from vad.model.position_encoding import sine_embed
 
 
@@ -32,21 +33,15 @@ class HeatmapProposals(nn.Module):
         super().__init__()
         self.k = num_queries
         self.bev_shape = bev_shape
-        self.head = nn.Sequential(
-            nn.Conv2d(dims, dims, 3, padding=1), nn.ReLU(inplace=True),
-            nn.Conv2d(dims, num_classes, 1),
-        )
-        prior = 0.01  # focal-loss prior on the class bias (CenterNet)
-        nn.init.constant_(self.head[-1].bias, -torch.log(torch.tensor((1 - prior) / prior)).item())
+        self.head = DenseBEVHead(dims, num_classes, bev_shape)
         self.class_embed = nn.Embedding(num_classes, dims)
         self.position = nn.Sequential(nn.Linear(dims, dims), nn.ReLU(inplace=True), nn.Linear(dims, dims))
         self.dims = dims
 
     def forward(self, bev: Tensor) -> Proposals:  # bev (B, H*W, D)
-        b, n, d = bev.shape
+        d = bev.shape[-1]
         h, w = self.bev_shape
-        grid = bev.transpose(1, 2).reshape(b, d, h, w)
-        logits = self.head(grid)  # (B, C, H, W)
+        logits = self.head(bev)  # (B, C, H, W)
         with torch.no_grad():
             score = logits.detach().float().sigmoid()
             peaks = score * (F.max_pool2d(score, 3, stride=1, padding=1) == score)  # local maxima only

@@ -42,7 +42,7 @@ class ModelConfig:
     agent_query_init: str = "learned"
     num_map_queries: int = 100
     map_points: int = 20  # points per polyline query (vad.conventions.MAP_POINTS)
-    map_seg_aux: bool = False  # auxiliary dense BEV map segmentation (vad.model.bev_map_seg; not the paper)
+    map_seg_aux: bool = False  # auxiliary dense BEV map segmentation (vad.model.dense_bev_head; not the paper)
     # --- motion and planning -----------------------------------------------------------------------------
     num_modes: int = 6
     motion_layers: int = 1  # agent-agent and agent-map interaction layers

@@ -13,9 +13,9 @@ from torch import Tensor, nn
 
 from vad.conventions import MAP_CLASS_NAMES
 from vad.model.bev_grid import denormalize_xy, inverse_sigmoid, to_grid
-from vad.model.bev_map_seg import BEVMapSegmentation
 from vad.model.config import ModelConfig
 from vad.model.decoder_layer import BEVDecoderLayer
+from vad.model.dense_bev_head import DenseBEVHead
 from vad.model.mlp import MLP
 
 
@@ -36,8 +36,8 @@ class MapHead(nn.Module):
         self.instance_embed = nn.Embedding(cfg.num_map_queries, 2 * d)
         self.point_embed = nn.Embedding(cfg.map_points, 2 * d)
         self.reference = nn.Linear(d, 2)
-        # auxiliary dense map segmentation of the BEV (vad.model.bev_map_seg); the queries do not read it
-        self.segmentation = BEVMapSegmentation(d, self.bev_shape) if cfg.map_seg_aux else None
+        # auxiliary dense map segmentation of the BEV (vad.losses.map_seg_loss); the queries do not read it
+        self.segmentation = DenseBEVHead(d, len(MAP_CLASS_NAMES), self.bev_shape) if cfg.map_seg_aux else None
         self.layers = nn.ModuleList([BEVDecoderLayer(cfg) for _ in range(cfg.decoder_layers)])
         self.cls_branches = nn.ModuleList([MLP(d, d, len(MAP_CLASS_NAMES)) for _ in self.layers])
         self.reg_branches = nn.ModuleList([MLP(d, d, 2) for _ in self.layers])
