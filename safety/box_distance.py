@@ -1,43 +1,58 @@
-"""Exact signed distance between oriented rectangles, vectorised in numpy (the verifier's bulk geometry).
+"""Exact signed distance between oriented rectangles, a compiled loop (numba; the verifier's bulk geometry).
 
 Two convex polygons that do not overlap are closest at a vertex of one and an edge of the other, so the
 distance is the smallest distance of a corner of either rectangle to the other rectangle (a point-to-box
 distance in that box's own axes). Where they overlap, the
 separating-axis theorem gives the penetration depth: the smallest overlap of the two projections over the
 four edge normals (in 2-D the minimum translation runs along one of them). This is what python-fcl computes
-for two boxes with a tall z extent (safety.collision), at a few microseconds per thousand pairs instead of
-tens of microseconds per pair; safety.collision has fcl confirm the pairs a decision hangs on.
+for two boxes with a tall z extent (safety.collision), at about a microsecond per hundred pairs instead of
+tens of microseconds per pair; safety.collision has fcl confirm the pairs a decision
+hangs on.
 """
 
 from __future__ import annotations
 
 import numpy as np
-
-from safety.poses import box_corners
-
-
-def _depth(d, ce, se, el, ew, ca, sa, al, aw) -> np.ndarray:
-    """Smallest overlap of the two boxes' projections over the four edge normals [m] (> 0: overlapping).
-
-    d: agent centre minus ego centre; (ce, se), (ca, sa): the two headings; el, ew, al, aw: half sizes.
-    On an axis of one box, that box projects to its half size and the other to
-    half-length * |cos| + half-width * |sin| of the relative heading."""
-    c = np.abs(ce * ca + se * sa)  # |cos| and |sin| of the relative heading
-    s = np.abs(se * ca - ce * sa)
-    overlap = np.minimum(el + al * c + aw * s - np.abs(d[..., 0] * ce + d[..., 1] * se),
-                         ew + al * s + aw * c - np.abs(d[..., 1] * ce - d[..., 0] * se))
-    overlap = np.minimum(overlap, al + el * c + ew * s - np.abs(d[..., 0] * ca + d[..., 1] * sa))
-    return np.minimum(overlap, aw + el * s + ew * c - np.abs(d[..., 1] * ca - d[..., 0] * sa))
+from numba import njit
 
 
-def _corner_distance(rel: np.ndarray, cos: np.ndarray, sin: np.ndarray, hl, hw) -> np.ndarray:
-    """(...,) smallest distance from the corners `rel` (..., 4, 2), given relative to a rectangle's centre,
-    to that rectangle (half-length hl, half-width hw, heading (cos, sin)); zero for a corner inside."""
-    x = cos[..., None] * rel[..., 0] + sin[..., None] * rel[..., 1]  # into the rectangle's own axes
-    y = -sin[..., None] * rel[..., 0] + cos[..., None] * rel[..., 1]
-    gx = np.maximum(np.abs(x) - hl[..., None], 0.0)
-    gy = np.maximum(np.abs(y) - hw[..., None], 0.0)
-    return np.sqrt((gx * gx + gy * gy).min(axis=-1))
+@njit(cache=True)
+def _pair_kernel(ego_centers, ego_yaws, el, ew, agent_centers, agent_yaws, sizes):  # pragma: no cover
+    A, P = agent_centers.shape[0], agent_centers.shape[1]
+    out = np.empty((A, P))
+    sx = np.array([1.0, -1.0, -1.0, 1.0])  # corner signs, counter-clockwise from front-left
+    sy = np.array([1.0, 1.0, -1.0, -1.0])
+    for p in range(P):
+        ce, se = np.cos(ego_yaws[p]), np.sin(ego_yaws[p])
+        ex, ey = ego_centers[p, 0], ego_centers[p, 1]
+        for i in range(A):
+            al, aw = 0.5 * sizes[i, 0], 0.5 * sizes[i, 1]
+            ca, sa = np.cos(agent_yaws[i, p]), np.sin(agent_yaws[i, p])
+            dx, dy = agent_centers[i, p, 0] - ex, agent_centers[i, p, 1] - ey
+            c = abs(ce * ca + se * sa)  # |cos| and |sin| of the relative heading
+            s = abs(se * ca - ce * sa)
+            # the smallest overlap of the projections over the four edge normals (> 0: overlapping)
+            depth = min(el + al * c + aw * s - abs(dx * ce + dy * se), ew + al * s + aw * c - abs(dy * ce - dx * se),
+                        al + el * c + ew * s - abs(dx * ca + dy * sa), aw + el * s + ew * c - abs(dy * ca - dx * sa))
+            if depth >= 0.0:
+                out[i, p] = -depth
+                continue
+            best = np.inf  # separated: the nearest corner of either box to the other box
+            for k in range(4):
+                # ego corner k relative to the agent centre, in the agent's axes
+                qx = ex + ce * el * sx[k] - se * ew * sy[k] - agent_centers[i, p, 0]
+                qy = ey + se * el * sx[k] + ce * ew * sy[k] - agent_centers[i, p, 1]
+                gx = max(abs(ca * qx + sa * qy) - al, 0.0)
+                gy = max(abs(-sa * qx + ca * qy) - aw, 0.0)
+                best = min(best, gx * gx + gy * gy)
+                # agent corner k relative to the ego centre, in the ego's axes
+                qx = agent_centers[i, p, 0] + ca * al * sx[k] - sa * aw * sy[k] - ex
+                qy = agent_centers[i, p, 1] + sa * al * sx[k] + ca * aw * sy[k] - ey
+                gx = max(abs(ce * qx + se * qy) - el, 0.0)
+                gy = max(abs(-se * qx + ce * qy) - ew, 0.0)
+                best = min(best, gx * gx + gy * gy)
+            out[i, p] = np.sqrt(best)
+    return out
 
 
 def box_signed_distance(ego_centers: np.ndarray, ego_yaws: np.ndarray, ego_size: tuple[float, float],
@@ -49,46 +64,15 @@ def box_signed_distance(ego_centers: np.ndarray, ego_yaws: np.ndarray, ego_size:
     ego_centers (P, 2) [m] box centres, ego_yaws (P,) [rad], ego_size (length, width) [m];
     agent_centers (A, P, 2), agent_yaws (A, P), agent_sizes (A, 2).
     Returns (values (A, P) [m], exact (A, P) bool). Positive: the gap between separated boxes; zero:
-    touching; negative: minus the penetration depth. Overlaps are always exact; a separated pair is exact
-    where a lower bound of its gap (the separating-axis gap, or the enclosing circles' gap) falls below
-    `exact_below` (broadcast to (A, P)), elsewhere its value is that lower bound, already >= exact_below.
-    `exact_min`: also make the overall minimum exact (the pairs whose bound lies near the smallest value).
+    touching; negative: minus the penetration depth. Every pair is exact (a compiled loop: at these sizes
+    the exact value costs less than numpy's bookkeeping of bounds did); `exact_below` and `exact_min` are
+    kept for the callers' contract (values exact wherever they could fall below it, and at the minimum).
     """
     agent_centers = np.asarray(agent_centers, np.float64)
     A, P = agent_centers.shape[:2]
     if A == 0 or P == 0:
         return np.zeros((A, P)), np.ones((A, P), bool)
-    ego_centers = np.asarray(ego_centers, np.float64)
-    ego_yaws = np.asarray(ego_yaws, np.float64)
-    agent_yaws = np.asarray(agent_yaws, np.float64)
-    sizes = np.asarray(agent_sizes, np.float64)
-    d = agent_centers - ego_centers[None]  # (A, P, 2)
-    ce, se = np.cos(ego_yaws)[None], np.sin(ego_yaws)[None]  # (1, P)
-    ca, sa = np.cos(agent_yaws), np.sin(agent_yaws)  # (A, P)
-    el, ew = 0.5 * float(ego_size[0]), 0.5 * float(ego_size[1])
-    al, aw = 0.5 * sizes[:, 0, None], 0.5 * sizes[:, 1, None]  # (A, 1)
-    depth = _depth(d, ce, se, el, ew, ca, sa, al, aw)  # (A, P)
-    circle = np.linalg.norm(d, axis=-1) - np.hypot(el, ew) - np.hypot(al, aw)
-    values = np.where(depth >= 0.0, -depth, np.maximum(-depth, circle))
-    exact = depth >= 0.0  # overlaps (and touching) are exact already
-    refine = ~exact & (values < np.broadcast_to(exact_below, (A, P)))
-    reach = 1.0  # [m] exact_min: bounds within this of the smallest value are refined, growing until it is exact
-    while True:
-        if refine.any():  # separated and possibly below the threshold: a corner of one box is closest to the other
-            ia, ip = np.nonzero(refine)
-            e_ctr, e_yaw = ego_centers[ip], ego_yaws[ip]
-            a_ctr, a_yaw = agent_centers[ia, ip], agent_yaws[ia, ip]
-            n = len(ip)
-            ego_c = box_corners(e_ctr, e_yaw, np.full(n, ego_size[0]), np.full(n, ego_size[1]))  # (n, 4, 2)
-            ag_c = box_corners(a_ctr, a_yaw, sizes[ia, 0], sizes[ia, 1])
-            values[ia, ip] = np.minimum(
-                _corner_distance(ego_c - a_ctr[:, None], np.cos(a_yaw), np.sin(a_yaw), al[ia, 0], aw[ia, 0]),
-                _corner_distance(ag_c - e_ctr[:, None], np.cos(e_yaw), np.sin(e_yaw), np.full(n, el), np.full(n, ew)))
-            exact |= refine
-        if not exact_min:
-            return values, exact
-        lowest = np.unravel_index(int(np.argmin(values)), values.shape)
-        if exact[lowest]:
-            return values, exact
-        refine = ~exact & (values < values[lowest] + reach)
-        reach *= 4.0
+    values = _pair_kernel(np.ascontiguousarray(ego_centers, np.float64), np.ascontiguousarray(ego_yaws, np.float64),
+                          0.5 * float(ego_size[0]), 0.5 * float(ego_size[1]), np.ascontiguousarray(agent_centers),
+                          np.ascontiguousarray(agent_yaws, np.float64), np.ascontiguousarray(agent_sizes, np.float64))
+    return values, np.ones((A, P), bool)

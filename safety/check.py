@@ -1,7 +1,9 @@
 """The independent verifier: margins and pass/fail of a trajectory against every enabled constraint.
 
-Independent of both backends: python-fcl oriented boxes (safety.collision) along the continuous trajectory,
-shapely distances and crossings for the boundaries, headings against the dividers, and the kinematic limits.
+Independent of both backends: oriented boxes along the continuous trajectory against the agent boxes
+(safety.collision) and the map polylines (safety.polyline_distance), exact compiled geometry for the bulk,
+with python-fcl (agents) and shapely (boundary distances and crossings, divider headings) recomputing every
+value a verdict or a reported margin hangs on; and the kinematic limits.
 `verify(inp, plan, cfg)` is what the filter calls before it names anything `solved`; the evaluation uses it
 for raw and filtered plans alike, and `trajectory_collisions` (re-exported) for the collision metric.
 
@@ -22,11 +24,22 @@ import shapely
 from safety.collision import min_clearance, trajectory_collisions
 from safety.input import BOUNDARY, DIVIDER, FilterInput
 from safety.kinematics import kinematic_violations
+from safety.polyline_distance import (
+    DEGENERATE,
+    Polylines,
+    box_polyline_distance,
+    local_direction,
+    make_polylines,
+    path_crossings,
+)
 from safety.poses import box_corners, headings, substep_poses, wrap_angle
 from safety.result import Margins
 from safety.tracks import Tracks, agent_tracks, interpolate
 
 __all__ = ["Verification", "verify", "trajectory_collisions", "barrier_bound"]
+
+MAP_CONFIRM_BAND = 1e-6  # [m] / [rad] map values this close to a decision are recomputed by shapely
+CHORD = 0.05  # [m] a divider's local direction: the chord from this far before to this far after a point
 
 
 @dataclass(frozen=True)
@@ -96,12 +109,21 @@ def _agents(inp, cfg, tracks: Tracks, pos, yaw, times, failures, short_out) -> t
     return margin, float(h0.min()), coll, coll0
 
 
-def _footprints(pos, yaw, ego) -> tuple[np.ndarray, np.ndarray]:
-    """Footprint polygons (P,) and their joint bounding box (4,)."""
-    ctr = _ego_centers(pos, yaw, ego)
-    corners = box_corners(ctr, yaw, np.full(yaw.shape, ego.length), np.full(yaw.shape, ego.width))
-    flat = corners.reshape(-1, 2)
-    return shapely.polygons(corners), np.concatenate([flat.min(0), flat.max(0)])
+class _Footprints:
+    """The ego footprint at P poses: centres, headings, joint bounding box; shapely polygons on demand."""
+
+    def __init__(self, pos: np.ndarray, yaw: np.ndarray, ego):
+        self.ego = ego
+        self.centers, self.yaws = _ego_centers(pos, yaw, ego), yaw
+        self.half = (0.5 * ego.length, 0.5 * ego.width)
+        corners = box_corners(self.centers, yaw, np.full(yaw.shape, ego.length), np.full(yaw.shape, ego.width))
+        flat = corners.reshape(-1, 2)
+        self.corners = corners
+        self.bbox = np.concatenate([flat.min(0), flat.max(0)])
+
+    def polygons(self, idx) -> np.ndarray:
+        """Shapely polygons of the poses `idx` (only the verdicts that shapely confirms need them)."""
+        return shapely.polygons(self.corners[idx])
 
 
 _CACHE: OrderedDict = OrderedDict()  # id(input) -> (input, {key: value}): per-scene values reused across candidates
@@ -128,24 +150,34 @@ def _line(points: np.ndarray):
     """A shapely line without repeated consecutive points (GEOS distances turn NaN on zero-length segments);
     a point where nothing moves."""
     pts = np.asarray(points, np.float64)
-    keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9])
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > DEGENERATE])
     pts = pts[keep]
     return shapely.LineString(pts) if len(pts) >= 2 else shapely.Point(pts[0])
 
 
-def _map_lines(inp, label: int, cfg) -> list:
-    return _cached(inp, ("lines", label, cfg.map_score_threshold), lambda: [
-        _line(p) for p, lab, s in
-        zip(inp.map_points, inp.map_labels, inp.map_scores, strict=True)
-        if lab == label and s >= cfg.map_score_threshold])
+def _class_points(inp, label: int, cfg) -> list[np.ndarray]:
+    return [np.asarray(p, np.float64) for p, lab, s in zip(inp.map_points, inp.map_labels, inp.map_scores, strict=True)
+            if lab == label and s >= cfg.map_score_threshold]
 
 
-def _line_array(inp, label: int, cfg) -> tuple[np.ndarray, np.ndarray]:
-    """The scene's lines of a class as an object array and their bounds (L, 4), once per scene."""
-    def make():
-        arr = np.asarray(_map_lines(inp, label, cfg), dtype=object)
-        return arr, (shapely.bounds(arr) if len(arr) else np.zeros((0, 4)))
-    return _cached(inp, ("line_array", label, cfg.map_score_threshold), make)
+def _map_lines(inp, label: int, cfg, idx) -> np.ndarray:
+    """Shapely lines (object array) of the scene's polylines `idx` of a class, each built once per scene and
+    only when shapely has something to confirm on it."""
+    built = _cached(inp, ("lines", label, cfg.map_score_threshold), dict)
+    points = None
+    out = np.empty(len(idx), dtype=object)
+    for k, i in enumerate(np.asarray(idx).tolist()):
+        if i not in built:
+            points = _class_points(inp, label, cfg) if points is None else points
+            built[i] = _line(points[i])
+        out[k] = built[i]
+    return out
+
+
+def _polylines(inp, label: int, cfg) -> Polylines:
+    """The scene's polylines of a class as numpy segments, once per scene."""
+    return _cached(inp, ("polylines", label, cfg.map_score_threshold),
+                   lambda: make_polylines(_class_points(inp, label, cfg)))
 
 
 def _near(bounds: np.ndarray, bbox: np.ndarray, dist: float) -> np.ndarray:
@@ -155,20 +187,40 @@ def _near(bounds: np.ndarray, bbox: np.ndarray, dist: float) -> np.ndarray:
             & (b[:, 1] <= bbox[3] + dist) & (b[:, 3] >= bbox[1] - dist))
 
 
-def _boundary(inp, cfg, polys, bbox, poly0, path, times, failures, short_out) -> tuple[float, float]:
+def _t0_boundary(inp, cfg) -> np.ndarray:
+    """(B,) t0 footprint distance minus the margin for every boundary of the scene; shapely's wherever it
+    is short (it sets the barrier bound) and at the minimum (the reported t0 margin)."""
+    poly = _polylines(inp, BOUNDARY, cfg)
+    fp = _Footprints(np.zeros((1, 2)), np.zeros(1), inp.ego)
+    h0 = box_polyline_distance(poly, fp.centers, fp.yaws, *fp.half)[0][:, 0] - cfg.boundary_margin
+    if len(h0):
+        redo = h0 <= MAP_CONFIRM_BAND
+        redo[int(np.argmin(h0))] = True
+        idx = np.nonzero(redo)[0]
+        h0[idx] = shapely.distance(_map_lines(inp, BOUNDARY, cfg, idx), fp.polygons(0)) - cfg.boundary_margin
+    return h0
+
+
+def _boundary(inp, cfg, fp: _Footprints, path, times, failures, short_out) -> tuple[float, float]:
     reach = cfg.boundary_margin + cfg.prefilter_distance
-    all_lines, bounds = _line_array(inp, BOUNDARY, cfg)
-    near = _near(bounds, bbox, reach)
-    if not near.any():
+    poly = _polylines(inp, BOUNDARY, cfg)
+    near = np.nonzero(_near(poly.bounds, fp.bbox, reach))[0]
+    if len(near) == 0:
         return math.inf, math.inf
-    lines = all_lines[near]
-    dist = shapely.distance(lines[:, None], polys[None, :]) - cfg.boundary_margin  # (B, P)
-    h0_all = _cached(inp, ("boundary_h0", BOUNDARY, cfg.map_score_threshold, cfg.boundary_margin),
-                     lambda: shapely.distance(all_lines, poly0) - cfg.boundary_margin)  # plan-independent
-    h0 = h0_all[near]  # (B,)
-    crossed = shapely.crosses(lines, path) | shapely.intersects(lines, path)
-    dist[crossed] = np.minimum(dist[crossed], -cfg.boundary_margin)
+    dist = box_polyline_distance(poly, fp.centers, fp.yaws, *fp.half, lines=near)[0] - cfg.boundary_margin
+    h0 = _cached(inp, ("boundary_h0", cfg.map_score_threshold, cfg.boundary_margin),
+                 lambda: _t0_boundary(inp, cfg))[near]  # plan-independent
+    crossed, undecided = path_crossings(poly, path, near)
+    if undecided.any():
+        crossed[undecided] = shapely.intersects(_map_lines(inp, BOUNDARY, cfg, near[undecided]), _line(path))
     bound = barrier_bound(h0[:, None], times[None], cfg)
+    # shapely decides every value within the band of its bound, and the reported minimum
+    confirm = np.abs(dist - (bound - cfg.tolerance)) <= MAP_CONFIRM_BAND
+    confirm.flat[int(np.argmin(dist))] = True
+    b_idx, p_idx = np.nonzero(confirm)
+    dist[b_idx, p_idx] = (shapely.distance(_map_lines(inp, BOUNDARY, cfg, near[b_idx]), fp.polygons(p_idx))
+                          - cfg.boundary_margin)
+    dist[crossed] = np.minimum(dist[crossed], -cfg.boundary_margin)
     short = dist < bound - cfg.tolerance
     if short.any():
         b, p = np.unravel_index(int(np.argmax(bound - dist)), dist.shape)
@@ -178,38 +230,64 @@ def _boundary(inp, cfg, polys, bbox, poly0, path, times, failures, short_out) ->
     return float(dist.min()), float(h0.min())
 
 
-def _heading_margin(polys, yaws, lines, cfg) -> np.ndarray:
-    """(P,) allowed minus actual heading error against dividers within the radius (inf where none)."""
-    out = np.full(len(polys), np.inf)
-    if len(lines) == 0:
-        return out
-    d = shapely.distance(lines[:, None], polys[None, :])  # (D, P)
-    li, pi = np.nonzero(d <= cfg.divider_radius)
+def _shapely_heading_error(lines: np.ndarray, polys: np.ndarray, yaws: np.ndarray) -> np.ndarray:
+    """(N,) [rad] heading error (modulo pi) of poses against the local direction of `lines` at the point
+    nearest to each footprint polygon, all in shapely."""
+    near = shapely.get_point(shapely.shortest_line(lines, polys), 0)  # the point on the divider
+    s = shapely.line_locate_point(lines, near)
+    length = shapely.length(lines)
+    a = shapely.get_coordinates(shapely.line_interpolate_point(lines, np.clip(s - CHORD, 0, length)))
+    b = shapely.get_coordinates(shapely.line_interpolate_point(lines, np.clip(s + CHORD, 0, length)))
+    err = np.abs(wrap_angle(yaws - np.arctan2(b[:, 1] - a[:, 1], b[:, 0] - a[:, 0])))
+    return np.minimum(err, np.pi - err)
+
+
+def _heading_margin(inp, cfg, fp: _Footprints, keep: np.ndarray, bound: np.ndarray) -> np.ndarray:
+    """(P,) allowed minus actual heading error against the dividers `keep` (L,) within the radius (inf where
+    none), at the divider's point nearest to the footprint; where the footprint meets the divider, at the
+    point where the divider's first meeting segment enters it (any shared point would be nearest).
+    Numpy for the bulk; shapely recomputes every pair of a footprint apart from its divider that lies within
+    the band of the radius or of `bound` (P,), and the smallest."""
+    P = len(fp.yaws)
+    out = np.full(P, np.inf)
+    poly = _polylines(inp, DIVIDER, cfg)
+    keep = np.nonzero(keep)[0]
+    d, seg, pt = box_polyline_distance(poly, fp.centers, fp.yaws, *fp.half, lines=keep)  # (D, P)
+    li, pi = np.nonzero(d <= cfg.divider_radius + MAP_CONFIRM_BAND)
     if len(li) == 0:
         return out
-    near = shapely.get_point(shapely.shortest_line(lines[li], polys[pi]), 0)  # the point on the divider
-    s = shapely.line_locate_point(lines[li], near)
-    length = shapely.length(lines[li])
-    a = shapely.get_coordinates(shapely.line_interpolate_point(lines[li], np.clip(s - 0.05, 0, length)))
-    b = shapely.get_coordinates(shapely.line_interpolate_point(lines[li], np.clip(s + 0.05, 0, length)))
-    direction = np.arctan2(b[:, 1] - a[:, 1], b[:, 0] - a[:, 0])
-    err = np.abs(wrap_angle(yaws[pi] - direction))
-    err = np.minimum(err, np.pi - err)
-    np.minimum.at(out, pi, cfg.max_heading_error - err)
+    err = np.abs(wrap_angle(fp.yaws[pi] - local_direction(poly, keep[li], seg[li, pi], pt[li, pi], CHORD)))
+    margin = cfg.max_heading_error - np.minimum(err, np.pi - err)
+    inside = d[li, pi] <= cfg.divider_radius
+    per_pose = np.full(P, np.inf)
+    np.minimum.at(per_pose, pi[inside], margin[inside])
+    confirm = ((np.abs(d[li, pi] - cfg.divider_radius) <= MAP_CONFIRM_BAND)
+               | (np.abs(margin - (bound[pi] - cfg.tolerance)) <= MAP_CONFIRM_BAND))
+    if np.isfinite(per_pose).any():
+        worst = int(np.argmin(per_pose))
+        confirm |= (pi == worst) & inside & (margin == per_pose[worst])
+    confirm &= d[li, pi] > MAP_CONFIRM_BAND  # where they meet, the point where the divider enters is the definition
+    if confirm.any():
+        lines = _map_lines(inp, DIVIDER, cfg, keep[li[confirm]])
+        polys = fp.polygons(pi[confirm])
+        inside[confirm] = shapely.distance(lines, polys) <= cfg.divider_radius
+        margin[confirm] = cfg.max_heading_error - _shapely_heading_error(lines, polys, fp.yaws[pi[confirm]])
+    np.minimum.at(out, pi[inside], margin[inside])
     return out
 
 
-def _direction(inp, cfg, polys, bbox, yaws, poly0, times, failures, short_out) -> tuple[float, float]:
-    all_lines, bounds = _line_array(inp, DIVIDER, cfg)
-    near = _near(bounds, bbox, cfg.divider_radius)
+def _direction(inp, cfg, fp: _Footprints, times, failures, short_out) -> tuple[float, float]:
+    poly = _polylines(inp, DIVIDER, cfg)
+    near = _near(poly.bounds, fp.bbox, cfg.divider_radius)
     if not near.any():
         return math.inf, math.inf
-    m = _heading_margin(polys, yaws, all_lines[near], cfg)
     # plan-independent: every divider within the radius of the t0 footprint is among the near ones (the
     # joint bbox holds the t0 footprint's), so the t0 margin over all dividers is the same
     h0 = _cached(inp, ("direction_h0", cfg.map_score_threshold, cfg.divider_radius, cfg.max_heading_error),
-                 lambda: float(_heading_margin(np.asarray([poly0]), np.zeros(1), all_lines, cfg)[0]))
-    bound = barrier_bound(h0, times, cfg)
+                 lambda: float(_heading_margin(inp, cfg, _Footprints(np.zeros((1, 2)), np.zeros(1), inp.ego),
+                                               np.ones(len(poly), bool), np.full(1, np.inf))[0]))
+    bound = np.broadcast_to(barrier_bound(h0, times, cfg), times.shape)
+    m = _heading_margin(inp, cfg, fp, near, bound)
     short = m < bound - cfg.tolerance
     if short.any():
         p = int(np.argmax(bound - m))
@@ -234,17 +312,16 @@ def verify(inp: FilterInput, plan: np.ndarray, cfg, tracks: Tracks | None = None
     agent_f: list[str] = []
     agent_s: list[float] = []
     am, am0, cm, cm0 = _agents(inp, cfg, tracks, pos, yaws, times, agent_f, agent_s)
-    polys, bbox = _footprints(pos.reshape(P, 2), yaws.reshape(P), inp.ego)
-    poly0, bbox0 = _cached(inp, ("t0_footprint",), lambda: _footprints(np.zeros((1, 2)), np.zeros(1), inp.ego))
-    poly0 = poly0[0]
-    bbox = np.concatenate([np.minimum(bbox[:2], bbox0[:2]), np.maximum(bbox[2:], bbox0[2:])])
-    path = _line(np.vstack([np.zeros((1, 2)), plan]))
+    fp = _Footprints(pos.reshape(P, 2), yaws.reshape(P), inp.ego)
+    bbox0 = _cached(inp, ("t0_bbox",), lambda: _Footprints(np.zeros((1, 2)), np.zeros(1), inp.ego).bbox)
+    fp.bbox = np.concatenate([np.minimum(fp.bbox[:2], bbox0[:2]), np.maximum(fp.bbox[2:], bbox0[2:])])
+    path = np.vstack([np.zeros((1, 2)), plan])
     bound_f: list[str] = []
     bound_s: list[float] = []
-    bm, bm0 = _boundary(inp, cfg, polys, bbox, poly0, path, tau, bound_f, bound_s)
+    bm, bm0 = _boundary(inp, cfg, fp, path, tau, bound_f, bound_s)
     dir_f: list[str] = []
     dir_s: list[float] = []
-    dm, dm0 = _direction(inp, cfg, polys, bbox, yaws.reshape(P), poly0, tau, dir_f, dir_s)
+    dm, dm0 = _direction(inp, cfg, fp, tau, dir_f, dir_s)
     kin = kinematic_violations(plan, inp.dt, inp.ego.speed, inp.ego.accel, cfg, cfg.tolerance)
     shortfall = 0.0
     if cfg.agents:

@@ -3,7 +3,7 @@
 `trajectory_collisions` is the public check the evaluation reuses (heading-aware, continuous along the
 trajectory by sub-steps). `pair_clearance` is the shared core: signed distance between the (optionally
 inflated) ego footprint and agent boxes, negative = penetration depth [m]. Every pair gets the exact
-rectangle distance from safety.box_distance (vectorised, bounds first); fcl (oriented boxes with a tall z
+rectangle distance from safety.box_distance (a compiled loop); fcl (oriented boxes with a tall z
 extent) recomputes the pairs within CONFIRM_BAND of the threshold being checked and the overall minimum,
 so each pass/fail decision and each reported margin is fcl's own number.
 """

@@ -44,7 +44,7 @@ def point_separation(ce: np.ndarray, ye: np.ndarray, hl: float, hw: float, q: np
     ly = -s * d[..., 0] + c * d[..., 1]
     dx, dy = np.abs(lx) - hl, np.abs(ly) - hw
     ox, oy = np.maximum(dx, 0.0), np.maximum(dy, 0.0)
-    out = np.hypot(ox, oy)
+    out = np.sqrt(ox * ox + oy * oy)  # (np.hypot is several times slower)
     inside = out <= 1e-12
     dist = np.where(inside, np.maximum(dx, dy), out)
     sx, sy = np.where(lx >= 0, 1.0, -1.0), np.where(ly >= 0, 1.0, -1.0)
@@ -61,5 +61,6 @@ def point_distance(ce: np.ndarray, ye: np.ndarray, hl: float, hw: float, q: np.n
     d = q - ce
     dx = np.abs(c * d[..., 0] + s * d[..., 1]) - hl
     dy = np.abs(-s * d[..., 0] + c * d[..., 1]) - hw
-    out = np.hypot(np.maximum(dx, 0.0), np.maximum(dy, 0.0))
+    ox, oy = np.maximum(dx, 0.0), np.maximum(dy, 0.0)
+    out = np.sqrt(ox * ox + oy * oy)
     return np.where(out <= 1e-12, np.maximum(dx, dy), out)

@@ -59,7 +59,7 @@ def test_packed_qp_has_the_full_qps_solution():
     assert np.allclose(solve(A, lo), solve(A_p, lo_p), atol=1e-5)
 
 
-def test_numpy_box_distance_is_fcls_and_its_bounds_never_exceed_it():
+def test_compiled_box_distance_is_fcls():
     rng = np.random.default_rng(2)
     P, A = 30, 12
     ec = rng.uniform(-8, 8, (P, 2))
@@ -73,10 +73,8 @@ def test_numpy_box_distance_is_fcls_and_its_bounds_never_exceed_it():
     exact, is_exact = box_signed_distance(ec, ey, (4.084, 1.85), ac, ay, sz)
     assert is_exact.all()
     assert np.allclose(exact, ref, atol=1e-9)
-    lb, is_exact = box_signed_distance(ec, ey, (4.084, 1.85), ac, ay, sz, exact_below=1.0)
-    assert (lb <= ref + 1e-9).all()  # a lower bound everywhere
-    assert np.allclose(lb[ref < 1.0], ref[ref < 1.0], atol=1e-9)  # exact below the threshold
-    assert (lb[~is_exact] >= 1.0).all() and not is_exact.all()
+    again, is_exact = box_signed_distance(ec, ey, (4.084, 1.85), ac, ay, sz, exact_below=1.0)
+    assert is_exact.all() and np.array_equal(again, exact)  # the compiled loop is exact whatever the threshold
     values, _ = pair_clearance(ec, ey, (4.084, 1.85), ac, ay, sz, exact_below=0.0)
     assert np.allclose(values[ref < 0.0], ref[ref < 0.0], atol=1e-9)
     _, smallest = min_clearance(ec, ey, (4.084, 1.85), ac, ay, sz, bound=-np.inf)

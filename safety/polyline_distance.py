@@ -1,0 +1,221 @@
+"""Distances from oriented boxes to polylines, and path crossings, vectorised in numpy (the verifier's bulk
+map geometry; safety.check has shapely confirm the values a decision hangs on).
+
+A scene's polylines become one array of segments (`Polylines`, contiguous per polyline), and a compiled
+loop (numba: at this size numpy's per-call overhead, not arithmetic, would dominate) measures a footprint at
+P poses against every segment of every polyline, skipping a segment wherever the box centre's distance to
+it minus the half diagonal cannot beat the best so far. Box-to-segment distance, in the box's own axes: zero where the segment meets the box (no
+separating axis among the box's two axes and the segment's normal), otherwise the smallest of the two
+endpoint-to-box distances and the four corner-to-segment distances (two disjoint convex sets are closest
+at a vertex of one of them). A polyline's distance is the minimum over its segments; the nearest point
+comes with it, and its arc length gives the polyline's local direction as shapely's chord would.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+DEGENERATE = 1e-9  # [m] consecutive points closer than this are one point (GEOS turns NaN on them)
+INTERSECT_TOL = 1e-9  # relative orientation below which a crossing is undecided (shapely decides)
+
+
+@dataclass(frozen=True)
+class Polylines:
+    """L polylines as S segments, contiguous per polyline (a lone point is one zero-length segment)."""
+
+    a: np.ndarray  # (S, 2) [m] segment starts
+    b: np.ndarray  # (S, 2) [m] segment ends
+    line: np.ndarray  # (S,) polyline of each segment
+    first: np.ndarray  # (L,) index of each polyline's first segment
+    s0: np.ndarray  # (S,) [m] arc length of the segment start along its polyline
+    length: np.ndarray  # (L,) [m] polyline length
+    bounds: np.ndarray  # (L, 4) xmin, ymin, xmax, ymax
+
+    def __len__(self) -> int:
+        return len(self.first)
+
+    @property
+    def seg_length(self) -> np.ndarray:
+        return np.linalg.norm(self.b - self.a, axis=1)
+
+
+def make_polylines(points: list[np.ndarray]) -> Polylines:
+    """From a list of (N_i, 2) point arrays (N_i >= 1), repeated consecutive points dropped; vectorised
+    over all polylines at once."""
+    L = len(points)
+    if L == 0:
+        z = np.zeros((0, 2))
+        return Polylines(z, z, np.zeros(0, int), np.zeros(0, int), np.zeros(0), np.zeros(0), np.zeros((0, 4)))
+    arrs = [np.asarray(p, np.float64).reshape(-1, 2) for p in points]
+    pts = np.concatenate(arrs)
+    lid = np.repeat(np.arange(L), [len(p) for p in arrs])
+    step = np.sqrt((np.diff(pts, axis=0) ** 2).sum(1))
+    new_line = lid[1:] != lid[:-1]
+    pts, lid = pts[np.concatenate([[True], (step > DEGENERATE) | new_line])], lid[np.concatenate(
+        [[True], (step > DEGENERATE) | new_line])]
+    lone = np.bincount(lid, minlength=L) == 1  # a lone point: one zero-length segment
+    if lone.any():
+        at = np.searchsorted(lid, np.nonzero(lone)[0])
+        pts, lid = np.insert(pts, at, pts[at], axis=0), np.insert(lid, at, lid[at])
+    same = lid[1:] == lid[:-1]
+    a, b, line = pts[:-1][same], pts[1:][same], lid[:-1][same]
+    first = np.searchsorted(line, np.arange(L))
+    seg = np.sqrt(((b - a) ** 2).sum(1))
+    end = np.cumsum(seg)
+    s0 = end - seg - (end[first] - seg[first])[line]
+    first_pt = np.searchsorted(lid, np.arange(L))
+    bounds = np.hstack([np.minimum.reduceat(pts, first_pt, axis=0), np.maximum.reduceat(pts, first_pt, axis=0)])
+    return Polylines(a, b, line, first, s0, np.add.reduceat(seg, first), bounds)
+
+
+@njit(cache=True)
+def _box_polyline_kernel(a, b, first, lines, centers, yaws, hl, hw):  # pragma: no cover (compiled)
+    S, P = a.shape[0], centers.shape[0]
+    L = lines.shape[0]
+    dist = np.empty((L, P))
+    seg = np.empty((L, P), np.int64)
+    par = np.empty((L, P))
+    diag = np.sqrt(hl * hl + hw * hw)
+    kx = np.array([hl, -hl, -hl, hl])  # the corners, counter-clockwise from front-left
+    ky = np.array([hw, hw, -hw, -hw])
+    for p in range(P):
+        c, s = np.cos(yaws[p]), np.sin(yaws[p])
+        for i in range(L):
+            li = lines[i]
+            j1 = first[li + 1] if li + 1 < first.shape[0] else S
+            best, bj, bt = np.inf, first[li], 0.0
+            for j in range(first[li], j1):
+                dx, dy = a[j, 0] - centers[p, 0], a[j, 1] - centers[p, 1]
+                px, py = c * dx + s * dy, -s * dx + c * dy  # segment start in the box's own axes
+                dx, dy = b[j, 0] - centers[p, 0], b[j, 1] - centers[p, 1]
+                qx, qy = c * dx + s * dy, -s * dx + c * dy
+                vx, vy = qx - px, qy - py
+                vv = vx * vx + vy * vy
+                t0 = 0.0 if vv <= 0.0 else min(max(-(px * vx + py * vy) / vv, 0.0), 1.0)
+                ex, ey = px + t0 * vx, py + t0 * vy
+                if np.sqrt(ex * ex + ey * ey) - diag >= best:  # the centre's distance minus the half diagonal
+                    continue
+                sep = max(px, qx) < -hl or min(px, qx) > hl or max(py, qy) < -hw or min(py, qy) > hw
+                if not sep:  # the segment's own normal
+                    npos, nneg = 0, 0
+                    for k in range(4):
+                        side = vx * (ky[k] - py) - vy * (kx[k] - px)
+                        npos += side > 0.0
+                        nneg += side < 0.0
+                    sep = npos == 4 or nneg == 4
+                if not sep:  # they meet: where the segment enters the box (Liang-Barsky)
+                    d, tt = 0.0, 0.0
+                    if vx != 0.0:
+                        tt = max(tt, min((-hl - px) / vx, (hl - px) / vx))
+                    if vy != 0.0:
+                        tt = max(tt, min((-hw - py) / vy, (hw - py) / vy))
+                    tt = min(tt, 1.0)
+                else:  # the nearest of the two endpoints to the box and the four corners to the segment
+                    gx, gy = max(abs(px) - hl, 0.0), max(abs(py) - hw, 0.0)
+                    d, tt = np.sqrt(gx * gx + gy * gy), 0.0
+                    gx, gy = max(abs(qx) - hl, 0.0), max(abs(qy) - hw, 0.0)
+                    dq = np.sqrt(gx * gx + gy * gy)
+                    if dq < d:
+                        d, tt = dq, 1.0
+                    for k in range(4):
+                        tk = 0.0 if vv <= 0.0 else min(max(((kx[k] - px) * vx + (ky[k] - py) * vy) / vv, 0.0), 1.0)
+                        ex, ey = px + tk * vx - kx[k], py + tk * vy - ky[k]
+                        dk = np.sqrt(ex * ex + ey * ey)
+                        if dk < d:
+                            d, tt = dk, tk
+                if d < best:
+                    best, bj, bt = d, j, tt
+            dist[i, p], seg[i, p], par[i, p] = best, bj, bt
+    return dist, seg, par
+
+
+def box_polyline_distance(poly: Polylines, centers: np.ndarray, yaws: np.ndarray, half_length: float,
+                          half_width: float, lines: np.ndarray | None = None
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact distance from boxes at P poses to L polylines (zero where they meet).
+
+    centers (P, 2) [m] box centres, yaws (P,) [rad], half sizes [m]; `lines`: indices of the polylines to
+    measure (default all; L = their count, rows in that order).
+    Returns dist (L, P) [m], the nearest segment (L, P) (the first, on ties) and the nearest point on the
+    polyline (L, P, 2) [m] (where the box and the polyline meet, the point where that segment enters the box).
+    """
+    lines = np.arange(len(poly)) if lines is None else np.asarray(lines, np.int64)
+    L, P = len(lines), len(centers)
+    if L == 0 or P == 0:
+        return np.zeros((L, P)), np.zeros((L, P), int), np.zeros((L, P, 2))
+    dist, seg, t = _box_polyline_kernel(poly.a, poly.b, poly.first, lines, np.ascontiguousarray(centers, np.float64),
+                                        np.ascontiguousarray(yaws, np.float64), float(half_length),
+                                        float(half_width))
+    return dist, seg, poly.a[seg] + t[..., None] * (poly.b[seg] - poly.a[seg])
+
+
+def points_along(poly: Polylines, line: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """(N, 2) points at arc lengths `s` (N,) [m] along polylines `line` (N,), clipped to [0, length]."""
+    s = np.clip(s, 0.0, poly.length[line])
+    last = np.append(poly.first[1:], len(poly.a)) - 1
+    offset = np.concatenate([[0.0], np.cumsum(poly.length + 1.0)[:-1]])  # keeps the polylines apart
+    k = np.searchsorted(poly.s0 + offset[poly.line], s + offset[line], side="right") - 1
+    k = np.clip(k, poly.first[line], last[line])
+    seg = poly.seg_length[k]
+    frac = np.where(seg > 0.0, (s - poly.s0[k]) / np.where(seg > 0.0, seg, 1.0), 0.0)
+    return poly.a[k] + np.clip(frac, 0.0, 1.0)[:, None] * (poly.b[k] - poly.a[k])
+
+
+def local_direction(poly: Polylines, line: np.ndarray, seg: np.ndarray, point: np.ndarray,
+                    chord: float = 0.05) -> np.ndarray:
+    """(N,) [rad] direction of polyline `line` at `point` (on its segment `seg`): the chord from `chord`
+    before to `chord` after it along the line."""
+    s = poly.s0[seg] + np.linalg.norm(point - poly.a[seg], axis=1)
+    a = points_along(poly, line, s - chord)
+    b = points_along(poly, line, s + chord)
+    return np.arctan2(b[:, 1] - a[:, 1], b[:, 0] - a[:, 0])
+
+
+@njit(cache=True)
+def _crossing_kernel(a, b, first, lines, path, tol):  # pragma: no cover (compiled)
+    S, N = a.shape[0], path.shape[0] - 1
+    meets = np.zeros(lines.shape[0], np.bool_)
+    undecided = np.zeros(lines.shape[0], np.bool_)
+    for i in range(lines.shape[0]):
+        li = lines[i]
+        j1 = first[li + 1] if li + 1 < first.shape[0] else S
+        for j in range(first[li], j1):
+            qx0, qy0, qx1, qy1 = a[j, 0], a[j, 1], b[j, 0], b[j, 1]
+            lq = np.sqrt((qx1 - qx0) ** 2 + (qy1 - qy0) ** 2)
+            for k in range(N):
+                px0, py0, px1, py1 = path[k, 0], path[k, 1], path[k + 1, 0], path[k + 1, 1]
+                lp = np.sqrt((px1 - px0) ** 2 + (py1 - py0) ** 2)
+                eps = tol * (lp * lq + lp + lq + 1.0)
+                if (min(px0, px1) > max(qx0, qx1) + eps or min(qx0, qx1) > max(px0, px1) + eps
+                        or min(py0, py1) > max(qy0, qy1) + eps or min(qy0, qy1) > max(py0, py1) + eps):
+                    continue
+                o1 = (px1 - px0) * (qy0 - py0) - (py1 - py0) * (qx0 - px0)
+                o2 = (px1 - px0) * (qy1 - py0) - (py1 - py0) * (qx1 - px0)
+                o3 = (qx1 - qx0) * (py0 - qy0) - (qy1 - qy0) * (px0 - qx0)
+                o4 = (qx1 - qx0) * (py1 - qy0) - (qy1 - qy0) * (px1 - qx0)
+                if o1 * o2 < 0.0 and o3 * o4 < 0.0:
+                    meets[i] = True
+                elif abs(o1) <= eps or abs(o2) <= eps or abs(o3) <= eps or abs(o4) <= eps:
+                    undecided[i] = True
+            if meets[i]:
+                break
+    return meets, undecided & ~meets
+
+
+def path_crossings(poly: Polylines, path: np.ndarray, lines: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Which of the polylines `lines` (indices, default all) the polyline `path` (N, 2) meets. Returns
+    (meets (L,) bool, undecided (L,) bool): undecided where a touch or a collinear overlap is within
+    rounding (shapely decides those)."""
+    lines = np.arange(len(poly)) if lines is None else np.asarray(lines, np.int64)
+    p = np.asarray(path, np.float64)
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(p, axis=0), axis=1) > DEGENERATE])
+    p = p[keep]
+    if len(p) == 1:
+        p = np.vstack([p, p])
+    if len(lines) == 0:
+        return np.zeros(0, bool), np.zeros(0, bool)
+    return _crossing_kernel(poly.a, poly.b, poly.first, lines, np.ascontiguousarray(p), INTERSECT_TOL)
