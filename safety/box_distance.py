@@ -6,8 +6,7 @@ distance in that box's own axes). Where they overlap, the
 separating-axis theorem gives the penetration depth: the smallest overlap of the two projections over the
 four edge normals (in 2-D the minimum translation runs along one of them). This is what python-fcl computes
 for two boxes with a tall z extent (safety.collision), at about a microsecond per hundred pairs instead of
-tens of microseconds per pair; safety.collision has fcl confirm the pairs a decision
-hangs on.
+tens of microseconds per pair; safety.collision has fcl confirm the pairs a decision hangs on.
 """
 
 from __future__ import annotations
@@ -56,23 +55,18 @@ def _pair_kernel(ego_centers, ego_yaws, el, ew, agent_centers, agent_yaws, sizes
 
 
 def box_signed_distance(ego_centers: np.ndarray, ego_yaws: np.ndarray, ego_size: tuple[float, float],
-                        agent_centers: np.ndarray, agent_yaws: np.ndarray, agent_sizes: np.ndarray,
-                        exact_below: np.ndarray | float = np.inf, exact_min: bool = False
-                        ) -> tuple[np.ndarray, np.ndarray]:
+                        agent_centers: np.ndarray, agent_yaws: np.ndarray, agent_sizes: np.ndarray) -> np.ndarray:
     """Signed distance between the ego box at P poses and A agent boxes at the same P instants.
 
     ego_centers (P, 2) [m] box centres, ego_yaws (P,) [rad], ego_size (length, width) [m];
     agent_centers (A, P, 2), agent_yaws (A, P), agent_sizes (A, 2).
-    Returns (values (A, P) [m], exact (A, P) bool). Positive: the gap between separated boxes; zero:
-    touching; negative: minus the penetration depth. Every pair is exact (a compiled loop: at these sizes
-    the exact value costs less than numpy's bookkeeping of bounds did); `exact_below` and `exact_min` are
-    kept for the callers' contract (values exact wherever they could fall below it, and at the minimum).
+    Returns values (A, P) [m], every pair exact: positive the gap between separated boxes, zero touching,
+    negative minus the penetration depth.
     """
     agent_centers = np.asarray(agent_centers, np.float64)
     A, P = agent_centers.shape[:2]
     if A == 0 or P == 0:
-        return np.zeros((A, P)), np.ones((A, P), bool)
-    values = _pair_kernel(np.ascontiguousarray(ego_centers, np.float64), np.ascontiguousarray(ego_yaws, np.float64),
-                          0.5 * float(ego_size[0]), 0.5 * float(ego_size[1]), np.ascontiguousarray(agent_centers),
-                          np.ascontiguousarray(agent_yaws, np.float64), np.ascontiguousarray(agent_sizes, np.float64))
-    return values, np.ones((A, P), bool)
+        return np.zeros((A, P))
+    return _pair_kernel(np.ascontiguousarray(ego_centers, np.float64), np.ascontiguousarray(ego_yaws, np.float64),
+                        0.5 * float(ego_size[0]), 0.5 * float(ego_size[1]), np.ascontiguousarray(agent_centers),
+                        np.ascontiguousarray(agent_yaws, np.float64), np.ascontiguousarray(agent_sizes, np.float64))

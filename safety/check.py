@@ -25,9 +25,9 @@ from safety.collision import min_clearance, trajectory_collisions
 from safety.input import BOUNDARY, DIVIDER, FilterInput
 from safety.kinematics import kinematic_violations
 from safety.polyline_distance import (
-    DEGENERATE,
     Polylines,
     box_polyline_distance,
+    drop_repeats,
     local_direction,
     make_polylines,
     path_crossings,
@@ -113,7 +113,6 @@ class _Footprints:
     """The ego footprint at P poses: centres, headings, joint bounding box; shapely polygons on demand."""
 
     def __init__(self, pos: np.ndarray, yaw: np.ndarray, ego):
-        self.ego = ego
         self.centers, self.yaws = _ego_centers(pos, yaw, ego), yaw
         self.half = (0.5 * ego.length, 0.5 * ego.width)
         corners = box_corners(self.centers, yaw, np.full(yaw.shape, ego.length), np.full(yaw.shape, ego.width))
@@ -142,6 +141,11 @@ def _cached(inp, key, make):
     return entry[1][key]
 
 
+def _t0_footprint(inp) -> _Footprints:
+    """The footprint at t0 (rear axle at the origin, heading 0), once per scene."""
+    return _cached(inp, ("t0_footprint",), lambda: _Footprints(np.zeros((1, 2)), np.zeros(1), inp.ego))
+
+
 def _tracks_key(tracks: Tracks) -> int:
     return hash((tracks.centers.tobytes(), tracks.yaws.tobytes(), tracks.sizes.tobytes()))
 
@@ -149,9 +153,7 @@ def _tracks_key(tracks: Tracks) -> int:
 def _line(points: np.ndarray):
     """A shapely line without repeated consecutive points (GEOS distances turn NaN on zero-length segments);
     a point where nothing moves."""
-    pts = np.asarray(points, np.float64)
-    keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > DEGENERATE])
-    pts = pts[keep]
+    pts = drop_repeats(points)
     return shapely.LineString(pts) if len(pts) >= 2 else shapely.Point(pts[0])
 
 
@@ -191,7 +193,7 @@ def _t0_boundary(inp, cfg) -> np.ndarray:
     """(B,) t0 footprint distance minus the margin for every boundary of the scene; shapely's wherever it
     is short (it sets the barrier bound) and at the minimum (the reported t0 margin)."""
     poly = _polylines(inp, BOUNDARY, cfg)
-    fp = _Footprints(np.zeros((1, 2)), np.zeros(1), inp.ego)
+    fp = _t0_footprint(inp)
     h0 = box_polyline_distance(poly, fp.centers, fp.yaws, *fp.half)[0][:, 0] - cfg.boundary_margin
     if len(h0):
         redo = h0 <= MAP_CONFIRM_BAND
@@ -284,7 +286,7 @@ def _direction(inp, cfg, fp: _Footprints, times, failures, short_out) -> tuple[f
     # plan-independent: every divider within the radius of the t0 footprint is among the near ones (the
     # joint bbox holds the t0 footprint's), so the t0 margin over all dividers is the same
     h0 = _cached(inp, ("direction_h0", cfg.map_score_threshold, cfg.divider_radius, cfg.max_heading_error),
-                 lambda: float(_heading_margin(inp, cfg, _Footprints(np.zeros((1, 2)), np.zeros(1), inp.ego),
+                 lambda: float(_heading_margin(inp, cfg, _t0_footprint(inp),
                                                np.ones(len(poly), bool), np.full(1, np.inf))[0]))
     bound = np.broadcast_to(barrier_bound(h0, times, cfg), times.shape)
     m = _heading_margin(inp, cfg, fp, near, bound)
@@ -313,7 +315,7 @@ def verify(inp: FilterInput, plan: np.ndarray, cfg, tracks: Tracks | None = None
     agent_s: list[float] = []
     am, am0, cm, cm0 = _agents(inp, cfg, tracks, pos, yaws, times, agent_f, agent_s)
     fp = _Footprints(pos.reshape(P, 2), yaws.reshape(P), inp.ego)
-    bbox0 = _cached(inp, ("t0_bbox",), lambda: _Footprints(np.zeros((1, 2)), np.zeros(1), inp.ego).bbox)
+    bbox0 = _t0_footprint(inp).bbox
     fp.bbox = np.concatenate([np.minimum(fp.bbox[:2], bbox0[:2]), np.maximum(fp.bbox[2:], bbox0[2:])])
     path = np.vstack([np.zeros((1, 2)), plan])
     bound_f: list[str] = []

@@ -49,38 +49,33 @@ def _fcl_pairs(pairs, ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws
 
 def pair_clearance(ego_centers: np.ndarray, ego_yaws: np.ndarray, ego_size: tuple[float, float],
                    agent_centers: np.ndarray, agent_yaws: np.ndarray, agent_sizes: np.ndarray,
-                   exact_below: np.ndarray | float = np.inf, exact_min: bool = False
-                   ) -> tuple[np.ndarray, np.ndarray]:
+                   threshold: np.ndarray | float = np.inf) -> np.ndarray:
     """Signed clearance between the ego box at P poses and A agent boxes at the same P instants.
 
     ego_centers (P, 2) [m] box centres, ego_yaws (P,) [rad], ego_size (length, width) [m];
     agent_centers (A, P, 2), agent_yaws (A, P), agent_sizes (A, 2).
-    The exact rectangle distance (safety.box_distance) wherever a lower bound falls below `exact_below`
-    (broadcast to (A, P)); fcl recomputes the pairs within CONFIRM_BAND of that threshold, where the
-    decision hangs on the value; `exact_min` also makes the overall minimum exact. Returns (values (A, P)
-    [m], exact (A, P) bool): where not exact, the value is a lower bound that is already >= exact_below.
+    The exact rectangle distance (safety.box_distance) of every pair; fcl recomputes the pairs within
+    CONFIRM_BAND of `threshold` (broadcast to (A, P)), where the decision hangs on the value. Returns
+    values (A, P) [m].
     """
     agent_centers = np.asarray(agent_centers, np.float64)
     A, P = agent_centers.shape[:2]
     if A == 0 or P == 0:
-        return np.zeros((A, P)), np.ones((A, P), bool)
+        return np.zeros((A, P))
     ego_centers = np.asarray(ego_centers, np.float64)
-    values, exact = box_signed_distance(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes,
-                                        exact_below, exact_min)
-    thr = np.broadcast_to(exact_below, (A, P))
+    values = box_signed_distance(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes)
     with np.errstate(invalid="ignore"):  # an infinite threshold decides nothing
-        close = exact & (np.abs(values - thr) <= CONFIRM_BAND)
+        close = np.abs(values - np.broadcast_to(threshold, (A, P))) <= CONFIRM_BAND
     if close.any():
         _fcl_pairs(zip(*np.nonzero(close), strict=True), ego_centers, ego_yaws, ego_size, agent_centers,
                    agent_yaws, agent_sizes, values)
-    return values, exact
+    return values
 
 
 def min_clearance(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes,
                   bound: np.ndarray | float) -> tuple[np.ndarray, float]:
-    """Values exact wherever they could fall below `bound` (A, P), plus the exact overall minimum (fcl's)."""
-    values, _ = pair_clearance(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes,
-                               exact_below=bound, exact_min=True)
+    """Values (A, P), fcl's near `bound`, plus the overall minimum (fcl's)."""
+    values = pair_clearance(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes, bound)
     if values.size == 0:
         return values, np.inf
     a, p = np.unravel_index(int(np.argmin(values)), values.shape)
@@ -124,7 +119,7 @@ def trajectory_collisions(trajectory: np.ndarray, agent_centers: np.ndarray, age
     ok = (valid[:, :-1] & valid[:, 1:])[:, :, None].repeat(substeps, 2)  # (A, T, S)
     P = T * substeps
     size = (ego_length + 2 * inflate_front, ego_width + 2 * inflate_side)
-    values, _ = pair_clearance(centers.reshape(P, 2), yaws.reshape(P), size, a_pos.reshape(A, P, 2),
-                               a_yaw.reshape(A, P), np.asarray(agent_sizes, np.float64), exact_below=1e-9)
+    values = pair_clearance(centers.reshape(P, 2), yaws.reshape(P), size, a_pos.reshape(A, P, 2),
+                            a_yaw.reshape(A, P), np.asarray(agent_sizes, np.float64), threshold=1e-9)
     hit = (values <= 0.0) & ok.reshape(A, P)
     return hit.reshape(A, T, substeps).any(axis=(0, 2))

@@ -1,19 +1,20 @@
-"""Distances from oriented boxes to polylines, and path crossings, vectorised in numpy (the verifier's bulk
-map geometry; safety.check has shapely confirm the values a decision hangs on).
+"""Distances from oriented boxes to polylines, and path crossings, compiled (the verifier's bulk map
+geometry; safety.check has shapely confirm the values a decision hangs on).
 
 A scene's polylines become one array of segments (`Polylines`, contiguous per polyline), and a compiled
 loop (numba: at this size numpy's per-call overhead, not arithmetic, would dominate) measures a footprint at
 P poses against every segment of every polyline, skipping a segment wherever the box centre's distance to
-it minus the half diagonal cannot beat the best so far. Box-to-segment distance, in the box's own axes: zero where the segment meets the box (no
-separating axis among the box's two axes and the segment's normal), otherwise the smallest of the two
-endpoint-to-box distances and the four corner-to-segment distances (two disjoint convex sets are closest
-at a vertex of one of them). A polyline's distance is the minimum over its segments; the nearest point
+it minus the half diagonal cannot beat the best so far. Box-to-segment distance, in the box's own axes:
+zero where the segment meets the box (no separating axis among the box's two axes and the segment's
+normal), otherwise the smallest of the two endpoint-to-box distances and the four corner-to-segment
+distances (two disjoint convex sets are closest at a vertex of one of them). A polyline's distance is the minimum over its segments; the nearest point
 comes with it, and its arc length gives the polyline's local direction as shapely's chord would.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numba import njit
@@ -37,9 +38,23 @@ class Polylines:
     def __len__(self) -> int:
         return len(self.first)
 
-    @property
+    @cached_property
     def seg_length(self) -> np.ndarray:
         return np.linalg.norm(self.b - self.a, axis=1)
+
+    @cached_property
+    def _arc_keys(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per polyline the last segment and an offset that keeps the polylines apart in one sorted key
+        (segment start arc length + its polyline's offset), for `points_along`."""
+        last = np.append(self.first[1:], len(self.a)) - 1
+        offset = np.concatenate([[0.0], np.cumsum(self.length + 1.0)[:-1]])
+        return last, offset, self.s0 + offset[self.line]
+
+
+def drop_repeats(points: np.ndarray) -> np.ndarray:
+    """(N', 2) `points` (N, 2) without consecutive points closer than DEGENERATE."""
+    p = np.asarray(points, np.float64)
+    return p[np.concatenate([[True], np.linalg.norm(np.diff(p, axis=0), axis=1) > DEGENERATE])]
 
 
 def make_polylines(points: list[np.ndarray]) -> Polylines:
@@ -53,9 +68,8 @@ def make_polylines(points: list[np.ndarray]) -> Polylines:
     pts = np.concatenate(arrs)
     lid = np.repeat(np.arange(L), [len(p) for p in arrs])
     step = np.sqrt((np.diff(pts, axis=0) ** 2).sum(1))
-    new_line = lid[1:] != lid[:-1]
-    pts, lid = pts[np.concatenate([[True], (step > DEGENERATE) | new_line])], lid[np.concatenate(
-        [[True], (step > DEGENERATE) | new_line])]
+    keep = np.concatenate([[True], (step > DEGENERATE) | (lid[1:] != lid[:-1])])  # repeats within a line
+    pts, lid = pts[keep], lid[keep]
     lone = np.bincount(lid, minlength=L) == 1  # a lone point: one zero-length segment
     if lone.any():
         at = np.searchsorted(lid, np.nonzero(lone)[0])
@@ -155,9 +169,8 @@ def box_polyline_distance(poly: Polylines, centers: np.ndarray, yaws: np.ndarray
 def points_along(poly: Polylines, line: np.ndarray, s: np.ndarray) -> np.ndarray:
     """(N, 2) points at arc lengths `s` (N,) [m] along polylines `line` (N,), clipped to [0, length]."""
     s = np.clip(s, 0.0, poly.length[line])
-    last = np.append(poly.first[1:], len(poly.a)) - 1
-    offset = np.concatenate([[0.0], np.cumsum(poly.length + 1.0)[:-1]])  # keeps the polylines apart
-    k = np.searchsorted(poly.s0 + offset[poly.line], s + offset[line], side="right") - 1
+    last, offset, keys = poly._arc_keys
+    k = np.searchsorted(keys, s + offset[line], side="right") - 1
     k = np.clip(k, poly.first[line], last[line])
     seg = poly.seg_length[k]
     frac = np.where(seg > 0.0, (s - poly.s0[k]) / np.where(seg > 0.0, seg, 1.0), 0.0)
@@ -211,9 +224,7 @@ def path_crossings(poly: Polylines, path: np.ndarray, lines: np.ndarray | None =
     (meets (L,) bool, undecided (L,) bool): undecided where a touch or a collinear overlap is within
     rounding (shapely decides those)."""
     lines = np.arange(len(poly)) if lines is None else np.asarray(lines, np.int64)
-    p = np.asarray(path, np.float64)
-    keep = np.concatenate([[True], np.linalg.norm(np.diff(p, axis=0), axis=1) > DEGENERATE])
-    p = p[keep]
+    p = drop_repeats(path)
     if len(p) == 1:
         p = np.vstack([p, p])
     if len(lines) == 0:

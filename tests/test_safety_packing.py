@@ -70,12 +70,9 @@ def test_compiled_box_distance_is_fcls():
     ref = np.zeros((A, P))  # fcl on every pair
     _fcl_pairs([(a, p) for a in range(A) for p in range(P)], ec, ey, (4.084, 1.85), ac, ay, sz, ref)
     assert (ref < 0).mean() > 0.05 and (ref > 0).mean() > 0.5  # both overlaps and gaps are exercised
-    exact, is_exact = box_signed_distance(ec, ey, (4.084, 1.85), ac, ay, sz)
-    assert is_exact.all()
+    exact = box_signed_distance(ec, ey, (4.084, 1.85), ac, ay, sz)
     assert np.allclose(exact, ref, atol=1e-9)
-    again, is_exact = box_signed_distance(ec, ey, (4.084, 1.85), ac, ay, sz, exact_below=1.0)
-    assert is_exact.all() and np.array_equal(again, exact)  # the compiled loop is exact whatever the threshold
-    values, _ = pair_clearance(ec, ey, (4.084, 1.85), ac, ay, sz, exact_below=0.0)
+    values = pair_clearance(ec, ey, (4.084, 1.85), ac, ay, sz, threshold=0.0)
     assert np.allclose(values[ref < 0.0], ref[ref < 0.0], atol=1e-9)
     _, smallest = min_clearance(ec, ey, (4.084, 1.85), ac, ay, sz, bound=-np.inf)
     assert smallest == pytest.approx(ref.min(), abs=1e-9)  # made exact although nothing was below the bound

@@ -22,6 +22,12 @@ def _random_lines(rng, count: int) -> list[np.ndarray]:
     return lines
 
 
+def _scene(rng):
+    """Random polylines, their segment arrays and their shapely lines."""
+    lines = _random_lines(rng, int(rng.integers(1, 6)))
+    return lines, make_polylines(lines), np.array([_line(p) for p in lines], dtype=object)
+
+
 def test_make_polylines_keeps_each_line_its_segments_arc_lengths_and_bounds():
     rng = np.random.default_rng(1)
     for _ in range(100):
@@ -50,13 +56,11 @@ def test_box_polyline_distance_nearest_point_and_direction_are_shapelys():
     rng = np.random.default_rng(0)
     checked_direction = 0
     for _ in range(150):
-        lines = _random_lines(rng, int(rng.integers(1, 6)))
-        poly = make_polylines(lines)
+        lines, poly, geoms = _scene(rng)
         P = 10
         centers, yaws = rng.uniform(-5, 5, (P, 2)), rng.uniform(-3, 3, P)
         dist, seg, point = box_polyline_distance(poly, centers, yaws, 2.0, 0.9)
         polys = shapely.polygons(box_corners(centers, yaws, np.full(P, 4.0), np.full(P, 1.8)))
-        geoms = np.array([_line(p) for p in lines], dtype=object)
         np.testing.assert_allclose(dist, shapely.distance(geoms[:, None], polys[None]), atol=1e-12)
         # the nearest point lies on the polyline at that distance (inside or on the box where they meet)
         on_line = shapely.distance(shapely.points(point.reshape(-1, 2)), np.repeat(geoms, P))
@@ -85,11 +89,10 @@ def test_path_crossings_are_shapelys_and_touches_are_left_to_it():
     rng = np.random.default_rng(3)
     met = 0
     for _ in range(300):
-        lines = _random_lines(rng, int(rng.integers(1, 6)))
-        poly = make_polylines(lines)
+        _, poly, geoms = _scene(rng)
         path = np.vstack([[0.0, 0.0], np.cumsum(rng.normal(0, 2, (6, 2)), 0)])
         meets, undecided = path_crossings(poly, path)
-        ref = shapely.intersects(np.array([_line(p) for p in lines], dtype=object), shapely.LineString(path))
+        ref = shapely.intersects(geoms, shapely.LineString(path))
         np.testing.assert_array_equal(meets[~undecided], ref[~undecided])
         met += int(meets.sum())
     assert met > 50
