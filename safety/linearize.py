@@ -18,9 +18,10 @@ import numpy as np
 
 from safety.check import barrier_bound
 from safety.kinematic_rows import ROWS_PER_STEP
+from safety.linearize_kernels import agent_separation, nearest_per_polyline
 from safety.poses import STATIONARY, segments
 from safety.prepare import Prepared
-from safety.separation import box_separation, half_extent, point_distance
+from safety.separation import half_extent
 
 
 @dataclass(frozen=True)
@@ -105,44 +106,13 @@ def _poses(plan: np.ndarray, u: np.ndarray, S: int, r: float) -> tuple[np.ndarra
     return pos, ctr, yaw
 
 
-def _consistent_axes(value: np.ndarray, axis: np.ndarray, axis0: np.ndarray) -> np.ndarray:
-    """Where a pose already overlaps (value < 0), or is clear but on the opposite side (it passed through),
-    keep the axis of the last separated pose before it, or, before any, the axis that separates the ego
-    standing at t0 from the agent at that time.
-
-    Linearising an overlap on its own shallowest axis can ask a plan that drove through a stopped car to
-    be behind it at one step and ahead of it at the next, or to dodge sideways into a kerb when braking
-    works; the side the ego approaches from is consistent. value (A, T, S), axis and axis0 (A, T, S, 2).
-    """
-    A = value.shape[0]
-    v = value.reshape(A, -1)
-    ax = axis.reshape(A, -1, 2).copy()
-    ax0 = axis0.reshape(A, -1, 2)
-    last = np.zeros((A, 2))  # the last separated pose's axis per agent
-    seen = np.zeros(A, bool)  # whether there is one yet
-    for p in range(v.shape[1]):  # vectorised over agents; poses in order
-        flipped = seen & ((ax[:, p] * last).sum(1) < 0.0)  # on the far side: passed through it
-        clear = (v[:, p] >= 0.0) & ~flipped
-        held = np.where(seen[:, None], last, ax0[:, p])
-        ax[:, p] = np.where(clear[:, None], ax[:, p], held)
-        last = np.where(clear[:, None], ax[:, p], last)
-        seen |= clear
-    return ax.reshape(axis.shape)
-
-
-def _along(axis, ce, ye, hle, hwe, co, yo, hlo, hwo) -> np.ndarray:
-    """Separation of the boxes along a given unit axis (oriented towards the ego)."""
-    return (axis * (ce - co)).sum(-1) - half_extent(axis, ye, hle, hwe) - half_extent(axis, yo, hlo, hwo)
-
-
-def _segment_argmin(d: np.ndarray, element: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per polyline (points are stored contiguously per element), the min of d (..., N) and its index."""
-    starts = np.flatnonzero(np.r_[True, element[1:] != element[:-1]])
-    mins = np.minimum.reduceat(d, starts, axis=-1)  # (..., E)
-    counts = np.diff(np.r_[starts, len(element)])
-    hit = d <= np.repeat(mins, counts, axis=-1)
-    idx = np.where(hit, np.arange(d.shape[-1]), d.shape[-1])
-    return mins, np.minimum.reduceat(idx, starts, axis=-1)
+def _starts(prep: Prepared, name: str, mp) -> np.ndarray:
+    """(E + 1,) first point index of each polyline of `mp` (stored contiguously) and N, once per scene."""
+    key = ("starts", name)
+    if key not in prep.cache:
+        e = mp.element
+        prep.cache[key] = np.append(np.flatnonzero(np.r_[True, e[1:] != e[:-1]]), len(e)).astype(np.int64)
+    return prep.cache[key]
 
 
 def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
@@ -172,39 +142,26 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
         ay = np.repeat(tr.yaws[:, 1:, None], len(alpha), 2)
         ahl = np.broadcast_to(tr.sizes[:, 0, None, None] / 2, ay.shape)
         ahw = np.broadcast_to(tr.sizes[:, 1, None, None] / 2, ay.shape)
-        ect = np.broadcast_to(ctr, ac.shape)
-        eyw = np.broadcast_to(yaw, ay.shape)
-        real, real_ax = box_separation(ect, eyw, hl, hw, ac, ay, ahl, ahw)
-        if cfg.agent_rule == "centre":
-            infl, infl_ax = box_separation(ect, np.zeros_like(eyw), cfg.agent_front_margin, cfg.agent_side_margin,
-                                           ac, np.zeros_like(ay), 0.0 * ahl, 0.0 * ahw)
+        centre = cfg.agent_rule == "centre"
+        if centre:
             ihl, ihw, irot = cfg.agent_front_margin, cfg.agent_side_margin, False
         else:
-            infl, infl_ax = box_separation(ect, eyw, hl + cfg.agent_front_margin, hw + cfg.agent_side_margin,
-                                           ac, ay, ahl, ahw)
             ihl, ihw, irot = hl + cfg.agent_front_margin, hw + cfg.agent_side_margin, True
+        n_a, P = len(tr), T * S
+        flat_c, flat_y = ac.reshape(n_a, P, 2), ay.reshape(n_a, P)
+        half_l, half_w = 0.5 * tr.sizes[:, 0], 0.5 * tr.sizes[:, 1]
         key = ("t0_axes", layout.substeps, cfg.agent_rule, cfg.agent_front_margin, cfg.agent_side_margin)
         if key not in prep.cache:  # the axes separating the ego standing at t0: the same for every iterate
-            c0 = np.broadcast_to(np.array([ego.rear_axle_to_center, 0.0]), ac.shape)
-            zero = np.zeros(ay.shape)
-            _, r_ax0 = box_separation(c0, zero, hl, hw, ac, ay, ahl, ahw)
-            if cfg.agent_rule == "centre":
-                _, i_ax0 = box_separation(c0, zero, cfg.agent_front_margin, cfg.agent_side_margin, ac, zero,
-                                          0.0 * ahl, 0.0 * ahw)
-            else:
-                _, i_ax0 = box_separation(c0, zero, hl + cfg.agent_front_margin, hw + cfg.agent_side_margin,
-                                          ac, ay, ahl, ahw)
+            c0 = np.tile(np.array([ego.rear_axle_to_center, 0.0]), (P, 1))
+            _, r_ax0, _, i_ax0 = agent_separation(c0, np.zeros(P), flat_c, flat_y, half_l, half_w, hl, hw, ihl,
+                                                  ihw, centre, flat_c, flat_c, False)
             prep.cache[key] = (r_ax0, i_ax0)
         real_ax0, infl_ax0 = prep.cache[key]
-        real_ax = _consistent_axes(real, real_ax, real_ax0)
-        infl_ax = _consistent_axes(infl, infl_ax, infl_ax0)
-        real = _along(real_ax, ect, eyw, hl, hw, ac, ay, ahl, ahw)
-        if cfg.agent_rule == "centre":
-            infl = _along(infl_ax, ect, np.zeros_like(eyw), cfg.agent_front_margin, cfg.agent_side_margin, ac,
-                          ay, 0.0 * ahl, 0.0 * ahw)
-        else:
-            infl = _along(infl_ax, ect, eyw, hl + cfg.agent_front_margin, hw + cfg.agent_side_margin, ac, ay,
-                          ahl, ahw)
+        real, real_ax, infl, infl_ax = agent_separation(
+            np.ascontiguousarray(ctr.reshape(P, 2)), np.ascontiguousarray(yaw.reshape(P)), flat_c, flat_y, half_l,
+            half_w, hl, hw, ihl, ihw, centre, real_ax0, infl_ax0, True)
+        real, infl = real.reshape(ay.shape), infl.reshape(ay.shape)
+        real_ax, infl_ax = real_ax.reshape(ac.shape), infl_ax.reshape(ac.shape)
         bound = barrier_bound(prep.h0_inflated[:, None, None], times[None], cfg)
         use_real = (real - buf) < (infl - bound)
         slack = np.where(use_real, real - buf, infl - bound)
@@ -229,8 +186,10 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
     b_on = np.zeros((Cb, T, S), bool)
     mp = prep.boundaries
     if cfg.boundary and mp.count:
-        d = point_distance(ctr[:, :, None], yaw[:, :, None], hl, hw, mp.points[None, None])  # (T, S, N)
-        per, best = _segment_argmin(d, mp.element, mp.count)  # nearest point of each polyline (T, S, E)
+        # nearest point of each polyline per pose (T, S, E)
+        per, best = nearest_per_polyline(ctr.reshape(T * S, 1, 2), yaw.reshape(T * S, 1), hl, hw, mp.points,
+                                         _starts(prep, "boundaries", mp))
+        per, best = per.reshape(T, S, -1), best.reshape(T, S, -1)
         bound = barrier_bound(mp.h0[None, None, :], times[..., None], cfg)  # (T, S, E)
         rank = np.argsort(per - bound, axis=-1)[..., :Cb]  # (T, S, k)
         k = rank.shape[-1]
@@ -251,12 +210,11 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
     dir_on = np.zeros((Cd, T), bool)
     dv = prep.dividers
     if cfg.direction and dv.count:
-        d = point_distance(ctr[:, :, None], yaw[:, :, None], hl, hw, dv.points[None, None])  # (T, S, N)
-        dmin = d.min(1)  # (T, N) over the interval's sub-steps
         bound = barrier_bound(prep.h0_direction if np.isfinite(prep.h0_direction) else 0.0,
                               np.arange(1, T + 1), cfg)
         allowed = cfg.max_heading_error - np.broadcast_to(bound, (T,)) - buf
-        per_all, arg_all = _segment_argmin(dmin, dv.element, dv.count)  # (T, E)
+        # per interval (its sub-steps together) and divider: the nearest point (T, E)
+        per_all, arg_all = nearest_per_polyline(ctr, yaw, hl, hw, dv.points, _starts(prep, "dividers", dv))
         for t in range(T):
             per, arg = per_all[t], arg_all[t]
             cand = np.argsort(per)[:Cd]

@@ -1,6 +1,7 @@
 """Vectorised separation of the ego box from agent boxes and map points, with the separating direction.
 
-The backends' own geometry (the verifier uses python-fcl and shapely instead). For two oriented boxes the
+The backends' own geometry, vectorised for the per-scene preparation (the solver rounds run the same
+arithmetic compiled, safety.linearize_kernels; the verifier uses its own, safety.check). For two oriented boxes the
 separating-axis value max_a [|a.(c_E - c_O)| - h_E(a) - h_O(a)] over the four edge normals is the exact
 negative penetration depth when they overlap and a lower bound of the distance when they do not, so a
 constraint on it is never optimistic. h_X(a) = hl |a.u_X| + hw |a.n_X| is a box's half-extent along a.
@@ -53,14 +54,3 @@ def point_separation(ce: np.ndarray, ye: np.ndarray, hl: float, hw: float, q: np
     # local gradient of the distance w.r.t. q is (gx, gy); towards the ego = minus it, in the world frame
     wx, wy = c * gx - s * gy, s * gx + c * gy
     return dist, -np.stack([wx, wy], -1)
-
-
-def point_distance(ce: np.ndarray, ye: np.ndarray, hl: float, hw: float, q: np.ndarray) -> np.ndarray:
-    """The signed distance of `point_separation` alone (...) [m], without the direction (cheaper)."""
-    c, s = np.cos(ye), np.sin(ye)
-    d = q - ce
-    dx = np.abs(c * d[..., 0] + s * d[..., 1]) - hl
-    dy = np.abs(-s * d[..., 0] + c * d[..., 1]) - hw
-    ox, oy = np.maximum(dx, 0.0), np.maximum(dy, 0.0)
-    out = np.sqrt(ox * ox + oy * oy)
-    return np.where(out <= 1e-12, np.maximum(dx, dy), out)

@@ -1,0 +1,136 @@
+"""Compiled loops of a solver round's linearisation (numba; safety.linearize builds the rows from them).
+
+At a few hundred box pairs and map points per round numpy's per-call overhead, not the arithmetic, set the
+round's cost, so the two inner parts are loops here, with the same arithmetic as safety.separation:
+- `agent_separation`: per agent and solver pose, the separating-axis value and axis of the real and of the
+  inflated ego box against the agent box, then the axes made consistent along the plan (an overlapping
+  pose, or one clear on the far side, keeps the last separated pose's axis, or before any the axis that
+  separates the ego standing at t0), and the separation along the kept axis;
+- `nearest_per_polyline`: per pose group and polyline, the smallest ego-box-to-point distance and the
+  first point reaching it.
+Callers own the shapes; nothing here allocates beyond its outputs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, inline="always")
+def _support(ax, ay, yaw_c, yaw_s, hl, hw):  # pragma: no cover
+    """A box's half-extent along the unit axis (ax, ay) (safety.separation.half_extent)."""
+    return hl * abs(ax * yaw_c + ay * yaw_s) + hw * abs(-ax * yaw_s + ay * yaw_c)
+
+
+@njit(cache=True, inline="always")
+def _sat(ex, ey, ye, hle, hwe, ox, oy, yo, hlo, hwo):  # pragma: no cover
+    """(value, axis x, axis y): the largest gap over the four edge normals, the axis oriented towards the
+    ego (safety.separation.box_separation; the first of equal gaps wins)."""
+    ce, se, co, so = np.cos(ye), np.sin(ye), np.cos(yo), np.sin(yo)
+    dx, dy = ex - ox, ey - oy
+    best, bx, by = -np.inf, 0.0, 0.0
+    for k in range(4):
+        if k == 0:
+            ax, ay = ce, se
+        elif k == 1:
+            ax, ay = -se, ce
+        elif k == 2:
+            ax, ay = co, so
+        else:
+            ax, ay = -so, co
+        proj = ax * dx + ay * dy
+        gap = abs(proj) - _support(ax, ay, ce, se, hle, hwe) - _support(ax, ay, co, so, hlo, hwo)
+        if gap > best:
+            sign = 1.0 if proj >= 0 else -1.0
+            best, bx, by = gap, ax * sign, ay * sign
+    return best, bx, by
+
+
+@njit(cache=True, inline="always")
+def _along(ax, ay, ex, ey, ye, hle, hwe, ox, oy, yo, hlo, hwo):  # pragma: no cover
+    """Separation of the two boxes along the unit axis (ax, ay) (oriented towards the ego)."""
+    return (ax * (ex - ox) + ay * (ey - oy) - _support(ax, ay, np.cos(ye), np.sin(ye), hle, hwe)
+            - _support(ax, ay, np.cos(yo), np.sin(yo), hlo, hwo))
+
+
+@njit(cache=True)
+def agent_separation(ego_ctr, ego_yaw, agent_ctr, agent_yaw, agent_hl, agent_hw, hl, hw, ihl, ihw, centre,
+                     real_ax0, infl_ax0, consistent):  # pragma: no cover
+    """Rows of the real (hl, hw) and the inflated (ihl, ihw) ego box against every agent box.
+
+    ego_ctr (P, 2) box centres and ego_yaw (P,) at the P solver poses in time order; agent_ctr (A, P, 2),
+    agent_yaw (A, P), agent_hl / agent_hw (A,) half sizes. `centre`: the inflated rows use fixed t0 axes and
+    a point agent (the centre-distance rule). real_ax0 / infl_ax0 (A, P, 2): the t0 axes (read only where
+    `consistent`). Returns real (A, P), real_ax (A, P, 2), infl (A, P), infl_ax (A, P, 2); without
+    `consistent`, each pose's own separating axis and value.
+    """
+    A, P = agent_ctr.shape[0], agent_ctr.shape[1]
+    real = np.empty((A, P))
+    infl = np.empty((A, P))
+    real_ax = np.empty((A, P, 2))
+    infl_ax = np.empty((A, P, 2))
+    for i in range(A):
+        for which in range(2):
+            inflated = which == 1
+            bl, bw = (ihl, ihw) if inflated else (hl, hw)
+            al, aw = (0.0, 0.0) if inflated and centre else (agent_hl[i], agent_hw[i])
+            lx, ly, seen = 0.0, 0.0, False  # the last separated pose's axis
+            for p in range(P):
+                ye = 0.0 if inflated and centre else ego_yaw[p]
+                yo = 0.0 if inflated and centre else agent_yaw[i, p]
+                ex, ey = ego_ctr[p, 0], ego_ctr[p, 1]
+                ox, oy = agent_ctr[i, p, 0], agent_ctr[i, p, 1]
+                v, ax, ay = _sat(ex, ey, ye, bl, bw, ox, oy, yo, al, aw)
+                if consistent:
+                    flipped = seen and ax * lx + ay * ly < 0.0  # on the far side: it passed through
+                    if v >= 0.0 and not flipped:
+                        lx, ly, seen = ax, ay, True
+                    else:
+                        if seen:
+                            ax, ay = lx, ly
+                        elif inflated:
+                            ax, ay = infl_ax0[i, p, 0], infl_ax0[i, p, 1]
+                        else:
+                            ax, ay = real_ax0[i, p, 0], real_ax0[i, p, 1]
+                        v = _along(ax, ay, ex, ey, ye, bl, bw, ox, oy, yo, al, aw)
+                if inflated:
+                    infl[i, p], infl_ax[i, p, 0], infl_ax[i, p, 1] = v, ax, ay
+                else:
+                    real[i, p], real_ax[i, p, 0], real_ax[i, p, 1] = v, ax, ay
+    return real, real_ax, infl, infl_ax
+
+
+@njit(cache=True)
+def nearest_per_polyline(ctr, yaw, hl, hw, points, starts):  # pragma: no cover
+    """Per pose group and polyline the smallest signed distance from the ego box (hl, hw) to its points,
+    and the first point index (into `points`) that reaches it (ties: the smallest index).
+
+    ctr (G, S, 2) box centres and yaw (G, S): S poses per group, a point's distance being its smallest over
+    the group's poses; points (N, 2) stored contiguously per polyline, starts (E + 1,) each polyline's first
+    index and N. Returns dist (G, E) [m] and index (G, E).
+    """
+    G, S = yaw.shape[0], yaw.shape[1]
+    E = len(starts) - 1
+    dist = np.empty((G, E))
+    index = np.empty((G, E), np.int64)
+    cs = np.cos(yaw)
+    sn = np.sin(yaw)
+    for g in range(G):
+        for e in range(E):
+            best, arg = np.inf, starts[e]
+            for n in range(starts[e], starts[e + 1]):
+                dn = np.inf
+                for s in range(S):
+                    c, si = cs[g, s], sn[g, s]
+                    qx, qy = points[n, 0] - ctr[g, s, 0], points[n, 1] - ctr[g, s, 1]
+                    dx = abs(c * qx + si * qy) - hl
+                    dy = abs(-si * qx + c * qy) - hw
+                    ox, oy = max(dx, 0.0), max(dy, 0.0)
+                    out = np.sqrt(ox * ox + oy * oy)
+                    d = max(dx, dy) if out <= 1e-12 else out
+                    dn = min(dn, d)
+                if dn < best:
+                    best, arg = dn, n
+            dist[g, e], index[g, e] = best, arg
+    return dist, index

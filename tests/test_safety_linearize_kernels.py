@@ -1,0 +1,80 @@
+"""The compiled loops of the linearisation equal the numpy separation geometry they replace."""
+
+import numpy as np
+
+from safety.linearize_kernels import agent_separation, nearest_per_polyline
+from safety.separation import box_separation, point_separation
+
+
+def _boxes(rng, A, P):
+    ego_ctr = rng.uniform(-6.0, 6.0, (P, 2))
+    ego_yaw = rng.uniform(-np.pi, np.pi, P)
+    ctr = rng.uniform(-8.0, 8.0, (A, P, 2))
+    yaw = rng.uniform(-np.pi, np.pi, (A, P))
+    half = rng.uniform(0.5, 3.0, (A, 2))
+    return ego_ctr, ego_yaw, ctr, yaw, half
+
+
+def test_separating_axis_values_and_axes_equal_numpy():
+    rng = np.random.default_rng(0)
+    A, P = 40, 15
+    ego_ctr, ego_yaw, ctr, yaw, half = _boxes(rng, A, P)
+    hl, hw, ihl, ihw = 2.0, 0.9, 5.0, 2.4
+    unused = np.zeros((A, P, 2))
+    real, real_ax, infl, infl_ax = agent_separation(ego_ctr, ego_yaw, ctr, yaw, half[:, 0], half[:, 1], hl, hw,
+                                                    ihl, ihw, False, unused, unused, False)
+    e_c, e_y = np.broadcast_to(ego_ctr, ctr.shape), np.broadcast_to(ego_yaw, yaw.shape)
+    h_l, h_w = np.broadcast_to(half[:, :1], yaw.shape), np.broadcast_to(half[:, 1:], yaw.shape)
+    for (v, ax), size in (((real, real_ax), (hl, hw)), ((infl, infl_ax), (ihl, ihw))):
+        ref, ref_ax = box_separation(e_c, e_y, *size, ctr, yaw, h_l, h_w)
+        assert np.array_equal(v, ref)
+        assert np.array_equal(ax, ref_ax)
+    assert (real < 0).any() and (real > 0).any()  # both overlapping and separated pairs were compared
+    # the centre rule: fixed t0 axes and a point agent
+    _, _, c_v, c_ax = agent_separation(ego_ctr, ego_yaw, ctr, yaw, half[:, 0], half[:, 1], hl, hw, 3.0, 1.5, True,
+                                       unused, unused, False)
+    zero = np.zeros(yaw.shape)
+    ref, ref_ax = box_separation(e_c, zero, 3.0, 1.5, ctr, zero, 0.0 * h_l, 0.0 * h_w)
+    assert np.array_equal(c_v, ref) and np.array_equal(c_ax, ref_ax)
+
+
+def test_consistent_axes_hold_the_last_separated_side():
+    # the ego drives straight through a stopped car: the poses overlapping it and the one clear ahead of it
+    # keep the axis of the last pose behind it, so the rows ask for "behind", not "ahead"
+    P = 9
+    ego_ctr = np.stack([np.linspace(-12.0, 12.0, P), np.zeros(P)], 1)
+    ego_yaw = np.zeros(P)
+    ctr = np.zeros((1, P, 2))
+    yaw = np.zeros((1, P))
+    half = np.array([[2.0, 1.0]])
+    own = agent_separation(ego_ctr, ego_yaw, ctr, yaw, half[:, 0], half[:, 1], 2.0, 1.0, 2.0, 1.0, False,
+                           np.zeros((1, P, 2)), np.zeros((1, P, 2)), False)
+    real, real_ax = agent_separation(ego_ctr, ego_yaw, ctr, yaw, half[:, 0], half[:, 1], 2.0, 1.0, 2.0, 1.0,
+                                     False, own[1], own[3], True)[:2]
+    assert (own[0][0, :3] > 0).all() and (own[0][0, 3:6] < 0).all() and own[1][0, -1, 0] == 1.0
+    assert np.array_equal(real_ax[0], np.tile([-1.0, 0.0], (P, 1)))  # behind the car at every pose
+    # the separation along the held axis: the gap behind the car, negative once past its rear
+    assert np.allclose(real[0], -ego_ctr[:, 0] - 4.0)
+    # before any separated pose, the t0 axis is used
+    start = np.zeros((1, P, 2))
+    start[..., 1] = 1.0
+    _, ax = agent_separation(np.zeros((P, 2)), ego_yaw, ctr, yaw, half[:, 0], half[:, 1], 2.0, 1.0, 2.0, 1.0,
+                             False, start, start, True)[:2]
+    assert np.array_equal(ax[0], start[0])
+
+
+def test_nearest_point_per_polyline_equals_brute_force():
+    rng = np.random.default_rng(1)
+    G, S = 6, 3
+    ctr = rng.uniform(-5.0, 5.0, (G, S, 2))
+    yaw = rng.uniform(-np.pi, np.pi, (G, S))
+    counts = rng.integers(1, 30, 7)
+    points = rng.uniform(-10.0, 10.0, (int(counts.sum()), 2))
+    points[5] = points[4]  # a tie: the first index wins
+    starts = np.append(0, np.cumsum(counts)).astype(np.int64)
+    dist, index = nearest_per_polyline(ctr, yaw, 2.0, 0.9, points, starts)
+    d = point_separation(ctr[:, :, None], yaw[:, :, None], 2.0, 0.9, points[None, None])[0].min(1)  # (G, N)
+    for e in range(len(counts)):
+        part = d[:, starts[e]:starts[e + 1]]
+        assert np.array_equal(dist[:, e], part.min(1))
+        assert np.array_equal(index[:, e], starts[e] + part.argmin(1))
