@@ -1,4 +1,4 @@
-"""Compiled loops of a solver round's linearisation (numba; safety.linearize builds the rows from them).
+"""Compiled loops of a solver round's rows (numba; safety.linearize and safety.qp_backend build on them).
 
 At a few hundred box pairs and map points per round numpy's per-call overhead, not the arithmetic, set the
 round's cost, so the two inner parts are loops here, with the same arithmetic as safety.separation:
@@ -7,7 +7,9 @@ round's cost, so the two inner parts are loops here, with the same arithmetic as
   pose, or one clear on the far side, keeps the last separated pose's axis, or before any the axis that
   separates the ego standing at t0), and the separation along the kept axis;
 - `nearest_per_polyline`: per pose group and polyline, the smallest ego-box-to-point distance and the
-  first point reaching it.
+  first point reaching it;
+- `separation_matrix` / `direction_matrix`: the QP's dense rows over the positions z from the linearised
+  separation rows and direction cones (safety.qp_backend.constraint_rows).
 Callers own the shapes; nothing here allocates beyond its outputs.
 """
 
@@ -134,3 +136,61 @@ def nearest_per_polyline(ctr, yaw, hl, hw, points, starts):  # pragma: no cover
                     best, arg = dn, n
             dist[g, e], index[g, e] = best, arg
     return dist, index
+
+
+@njit(cache=True)
+def separation_matrix(t_idx, alpha, a, o, hl, hw, rot, on, heading, r, T):  # pragma: no cover
+    """Dense rows A (R, 2T) and bounds l (R,) of the separation rows A z >= l (safety.qp_backend).
+
+    Row i: the pose at fraction alpha[i] of interval t_idx[i] (between p_{t-1}, the origin before the
+    first, and p_t), its box centre r ahead along heading[t_idx[i]] (T, 2), turned with it where rot[i]
+    (else on fixed t0 axes): a[i] . ((1 - alpha) p_{t-1} + alpha p_t) >= o[i] + h_E(a[i]) - r a[i] . u.
+    Rows that are off: zero, bound -inf.
+    """
+    R = a.shape[0]
+    A = np.zeros((R, 2 * T))
+    lo = np.empty(R)
+    for i in range(R):
+        if not on[i]:
+            lo[i] = -np.inf
+            continue
+        t, al = t_idx[i], alpha[i]
+        ux, uy = heading[t, 0], heading[t, 1]
+        for k in range(2):
+            A[i, 2 * t + k] = al * a[i, k]
+            if t >= 1:
+                A[i, 2 * (t - 1) + k] = (1 - al) * a[i, k]
+        if rot[i]:
+            yaw = np.arctan2(uy, ux)
+            c, s = np.cos(yaw), np.sin(yaw)
+        else:
+            c, s = 1.0, 0.0
+        lo[i] = o[i] + _support(a[i, 0], a[i, 1], c, s, hl[i], hw[i]) - r * (a[i, 0] * ux + a[i, 1] * uy)
+    return A, lo
+
+
+@njit(cache=True)
+def direction_matrix(d, tan, on, T):  # pragma: no cover
+    """Rows (2D, 2T) over z and bounds (2D,) of the direction cones: slot row i (step i % T) requires the
+    segment p_t - p_{t-1} within the cone of half-angle atan(tan[i]) around the unit direction d[i]
+    (tan d - m and tan d + m, m the left normal of d, against the segment: >= 0). Off: zero, -inf."""
+    D = d.shape[0]
+    A = np.zeros((2 * D, 2 * T))
+    lo = np.empty(2 * D)
+    for i in range(D):
+        for side in range(2):
+            row = i + side * D
+            if not on[i]:
+                lo[row] = -np.inf
+                continue
+            lo[row] = 0.0
+            t = i % T
+            mx, my = -d[i, 1], d[i, 0]
+            if side == 0:
+                cx, cy = tan[i] * d[i, 0] - mx, tan[i] * d[i, 1] - my
+            else:
+                cx, cy = tan[i] * d[i, 0] + mx, tan[i] * d[i, 1] + my
+            A[row, 2 * t], A[row, 2 * t + 1] = cx, cy
+            if t >= 1:
+                A[row, 2 * t - 2], A[row, 2 * t - 1] = -cx, -cy
+    return A, lo

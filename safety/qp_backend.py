@@ -18,11 +18,11 @@ import scipy.sparse as sp
 from safety.backend import SolveOutput
 from safety.kinematic_rows import kinematic_rows
 from safety.linearize import Layout, Rows, linearize
+from safety.linearize_kernels import direction_matrix, separation_matrix
 from safety.objective import cost_matrix, difference_matrix
 from safety.path_speed import retime_along_path
 from safety.prepare import Prepared
 from safety.row_packing import binding_rows, pack, row_capacity
-from safety.separation import half_extent
 from safety.slack_prices import SOFT_ITER_FACTOR, slack_prices
 
 INF = osqp.constant("OSQP_INFTY")  # OSQP reads bounds beyond this as infinite; finite huge ones hurt its scaling
@@ -47,36 +47,12 @@ def constraint_rows(prep: Prepared, plan: np.ndarray, rows: Rows, layout: Layout
     """Dense A_z (m, 2T) and l (m,) for one round."""
     inp = prep.inp
     T = layout.horizon
-    r = inp.ego.rear_axle_to_center
     t_idx, alpha = layout.row_steps()
-    R = layout.sep_rows
-    A_sep = np.zeros((R, 2 * T))
-    a = rows.sep_a
-    rr = np.arange(R)
-    for k in range(2):
-        A_sep[rr, 2 * t_idx + k] = alpha * a[:, k]
-        has_prev = t_idx >= 1
-        A_sep[rr[has_prev], 2 * (t_idx[has_prev] - 1) + k] = (1 - alpha[has_prev]) * a[has_prev, k]
-    u = rows.heading[t_idx]  # (R, 2)
-    yaw = np.where(rows.sep_rot, np.arctan2(u[:, 1], u[:, 0]), 0.0)
-    l_sep = rows.sep_o + half_extent(a, yaw, rows.sep_hl, rows.sep_hw) - r * (a * u).sum(1)
-    A_sep[~rows.sep_on] = 0.0
-    l_sep = np.where(rows.sep_on, l_sep, -np.inf)
-    # direction cones in the segments
-    Dm = difference_matrix(T)
-    Dr = layout.dir_rows
-    C_dir = np.zeros((2 * Dr, 2 * T))
-    td = np.tile(np.arange(T), layout.divider_slots)
-    d = rows.dir_d
-    m = np.stack([-d[:, 1], d[:, 0]], 1)
-    for k in range(2):
-        C_dir[np.arange(Dr), 2 * td + k] = rows.dir_tan * d[:, k] - m[:, k]
-        C_dir[Dr + np.arange(Dr), 2 * td + k] = rows.dir_tan * d[:, k] + m[:, k]
-    on = np.concatenate([rows.dir_on, rows.dir_on])
-    C_dir[~on] = 0.0
-    l_dir = np.where(on, 0.0, -np.inf)
+    A_sep, l_sep = separation_matrix(t_idx, alpha, rows.sep_a, rows.sep_o, rows.sep_hl, rows.sep_hw, rows.sep_rot,
+                                     rows.sep_on, rows.heading, inp.ego.rear_axle_to_center, T)
+    A_dir, l_dir = direction_matrix(rows.dir_d, rows.dir_tan, rows.dir_on, T)  # already over z
     C_kin, l_kin = kinematic_rows(plan, rows.heading, inp.dt, inp.ego.speed, inp.ego.accel, cfg)
-    A = np.vstack([A_sep, np.vstack([C_dir, C_kin]) @ Dm])
+    A = np.vstack([A_sep, A_dir, C_kin @ difference_matrix(T)])
     return A, np.concatenate([l_sep, l_dir, l_kin])
 
 

@@ -78,3 +78,48 @@ def test_nearest_point_per_polyline_equals_brute_force():
         part = d[:, starts[e]:starts[e + 1]]
         assert np.array_equal(dist[:, e], part.min(1))
         assert np.array_equal(index[:, e], starts[e] + part.argmin(1))
+
+
+def test_separation_rows_read_the_pose_between_two_waypoints():
+    from safety.linearize_kernels import separation_matrix
+    from safety.separation import half_extent
+
+    rng = np.random.default_rng(2)
+    T, R, r = 4, 30, 1.3
+    z = rng.uniform(-5.0, 5.0, 2 * T)
+    p = z.reshape(T, 2)
+    heading = rng.normal(size=(T, 2))
+    heading /= np.linalg.norm(heading, axis=1, keepdims=True)
+    t_idx = rng.integers(0, T, R)
+    alpha = rng.choice([0.0, 0.5, 1.0], R)
+    a = rng.normal(size=(R, 2))
+    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    o, hl, hw = rng.normal(size=R), rng.uniform(1, 3, R), rng.uniform(0.5, 1.5, R)
+    rot, on = rng.random(R) < 0.5, rng.random(R) < 0.8
+    A, lo = separation_matrix(t_idx, alpha, a, o, hl, hw, rot, on, heading, r, T)
+    prev = np.where(t_idx[:, None] >= 1, p[np.maximum(t_idx - 1, 0)], 0.0)
+    pos = (1 - alpha[:, None]) * prev + alpha[:, None] * p[t_idx]
+    u = heading[t_idx]
+    yaw = np.where(rot, np.arctan2(u[:, 1], u[:, 0]), 0.0)
+    g = (a * (pos + r * u)).sum(1) - half_extent(a, yaw, hl, hw) - o  # the row's value at z
+    assert np.allclose((A @ z - lo)[on], g[on], atol=1e-12)
+    assert (lo[~on] == -np.inf).all() and not A[~on].any()
+
+
+def test_direction_rows_hold_exactly_inside_the_cone():
+    from safety.linearize_kernels import direction_matrix
+
+    T = 3
+    d = np.array([[1.0, 0.0], [0.0, 1.0], [np.sqrt(0.5), np.sqrt(0.5)]])  # slot 0: one divider, steps 0..2
+    tan = np.full(3, np.tan(np.radians(30.0)))
+    A, lo = direction_matrix(d, tan, np.ones(3, bool), T)
+    for step, axis in enumerate(d):
+        for deg, inside in ((0.0, True), (29.0, True), (-29.0, True), (31.0, False), (-31.0, False)):
+            ang = np.arctan2(axis[1], axis[0]) + np.radians(deg)
+            seg = np.zeros((T, 2))
+            seg[step] = [np.cos(ang), np.sin(ang)]
+            z = np.cumsum(seg, 0).reshape(-1)  # positions whose only motion is in this step
+            rows = (A @ z - lo)[[step, step + 3]]
+            assert (rows >= 0).all() == inside, (step, deg)
+    off, lo_off = direction_matrix(d, tan, np.zeros(3, bool), T)
+    assert not off.any() and (lo_off == -np.inf).all()
