@@ -1,7 +1,7 @@
 """Compiled loops of a solver round's rows (numba; safety.linearize and safety.qp_backend build on them).
 
 At a few hundred box pairs and map points per round numpy's per-call overhead, not the arithmetic, set the
-round's cost, so the two inner parts are loops here, with the same arithmetic as safety.separation:
+round's cost, so the inner parts are loops here, with the same arithmetic as the numpy they replaced:
 - `agent_separation`: per agent and solver pose, the separating-axis value and axis of the real and of the
   inflated ego box against the agent box, then the axes made consistent along the plan (an overlapping
   pose, or one clear on the far side, keeps the last separated pose's axis, or before any the axis that
