@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from safety.input import BOUNDARY, DIVIDER, FilterInput
+from safety.map_resample import resample
 from safety.poses import headings
 from safety.separation import box_separation, point_separation
 from safety.tracks import Tracks, agent_tracks
@@ -40,20 +41,6 @@ class Prepared:
     cache: dict = field(default_factory=dict, compare=False, repr=False)  # plan-independent values, per scene
 
 
-def _resample(points: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
-    seg = np.diff(points, axis=0)
-    length = np.linalg.norm(seg, axis=1)
-    keep = length > 1e-9
-    seg, length = seg[keep], length[keep]
-    pts = np.vstack([points[:1], points[1:][keep]])
-    s = np.concatenate([[0.0], np.cumsum(length)])
-    n = max(int(np.ceil(s[-1] / spacing)), 1)
-    q = np.linspace(0.0, s[-1], n + 1)
-    out = np.stack([np.interp(q, s, pts[:, 0]), np.interp(q, s, pts[:, 1])], 1)
-    idx = np.clip(np.searchsorted(s, q, side="right") - 1, 0, len(seg) - 1)
-    return out, seg[idx] / length[idx, None]
-
-
 def _ego_pose_points(inp: FilterInput) -> np.ndarray:
     """(T+1, 2) footprint centres along the raw plan (heading from the motion), t0 first."""
     yaw = np.concatenate([[0.0], headings(inp.plan)])
@@ -63,29 +50,23 @@ def _ego_pose_points(inp: FilterInput) -> np.ndarray:
 
 def _map_points(inp: FilterInput, label: int, cfg, centres: np.ndarray, reach: float,
                 ego_box: tuple[float, float], threshold: float) -> MapPoints:
-    pts, tans, nrms, elem, h0 = [], [], [], [], []
-    e = 0
-    for p, lab, s in zip(inp.map_points, inp.map_labels, inp.map_scores, strict=True):
-        if lab != label or s < cfg.map_score_threshold:
-            continue
-        q, t = _resample(np.asarray(p, np.float64), cfg.resample_spacing)
-        d = np.linalg.norm(q[:, None] - centres[None], axis=-1).min(1)
-        near = d <= reach
-        if not near.any():
-            continue
-        c0 = np.array([inp.ego.rear_axle_to_center, 0.0])
-        d0, _ = point_separation(c0, np.zeros(1), *ego_box, q)
-        h0.append(float(d0.min()) - threshold)
-        pts.append(q[near])
-        tans.append(t[near])
-        nrm = np.stack([-t[near, 1], t[near, 0]], 1)
-        side = np.where(((c0 - q[near]) * nrm).sum(1) >= 0, 1.0, -1.0)
-        nrms.append(nrm * side[:, None])
-        elem.append(np.full(int(near.sum()), e))
-        e += 1
-    if not pts:
+    chosen = [p for p, lab, s in zip(inp.map_points, inp.map_labels, inp.map_scores, strict=True)
+              if lab == label and s >= cfg.map_score_threshold]
+    q, t, line = resample(chosen, cfg.resample_spacing)  # every polyline has >= 2 points here
+    d = np.linalg.norm(q[:, None] - centres[None], axis=-1).min(1) if len(q) else np.zeros(0)
+    near = d <= reach
+    if not near.any():
         return MapPoints(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, int), np.zeros(0), 0)
-    return MapPoints(np.vstack(pts), np.vstack(tans), np.vstack(nrms), np.concatenate(elem), np.asarray(h0), e)
+    has = np.zeros(len(chosen), bool)  # polylines with a point within reach; the others are dropped
+    has[line[near]] = True
+    c0 = np.array([inp.ego.rear_axle_to_center, 0.0])
+    d0, _ = point_separation(c0, np.zeros(1), *ego_box, q)  # over all of a polyline's points
+    h0 = np.minimum.reduceat(d0, np.searchsorted(line, np.arange(len(chosen))))[has] - threshold
+    tan = t[near]
+    nrm = np.stack([-tan[:, 1], tan[:, 0]], 1)
+    side = np.where(((c0 - q[near]) * nrm).sum(1) >= 0, 1.0, -1.0)
+    element = (np.cumsum(has) - 1)[line[near]]
+    return MapPoints(q[near], tan, nrm * side[:, None], element, h0, int(has.sum()))
 
 
 def prepare(inp: FilterInput, cfg, tracks: Tracks | None = None) -> Prepared:
