@@ -10,6 +10,8 @@ so each pass/fail decision and each reported margin is fcl's own number.
 
 from __future__ import annotations
 
+import math
+
 import fcl
 import numpy as np
 
@@ -21,17 +23,23 @@ Z_EXTENT = 100.0  # [m] box height: tall so that penetration is never measured t
 CONFIRM_BAND = 1e-2  # [m] pairs this close to the threshold being checked are recomputed by fcl
 
 
-def _rot(yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+_COLLIDE = fcl.CollisionRequest(num_max_contacts=8, enable_contact=True)
+_DISTANCE = fcl.DistanceRequest()
+
+
+def _place(obj: fcl.CollisionObject, yaw: float, x: float, y: float) -> None:
+    """Move `obj` to a planar pose: the rotation about z as a unit quaternion (w, x, y, z), set in place
+    (python-fcl takes that several times faster than a new transform from a rotation matrix)."""
+    h = 0.5 * float(yaw)
+    obj.setQuatRotation(np.array([math.cos(h), 0.0, 0.0, math.sin(h)]))
+    obj.setTranslation(np.array([float(x), float(y), 0.0]))
 
 
 def _signed_distance(a: fcl.CollisionObject, b: fcl.CollisionObject) -> float:
-    req = fcl.CollisionRequest(num_max_contacts=8, enable_contact=True)
     res = fcl.CollisionResult()
-    if fcl.collide(a, b, req, res):
+    if fcl.collide(a, b, _COLLIDE, res):
         return -max((c.penetration_depth for c in res.contacts), default=0.0)
-    return float(fcl.distance(a, b, fcl.DistanceRequest(), fcl.DistanceResult()))
+    return float(fcl.distance(a, b, _DISTANCE, fcl.DistanceResult()))
 
 
 def _fcl_pairs(pairs, ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes, values) -> None:
@@ -42,8 +50,8 @@ def _fcl_pairs(pairs, ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws
         ag = boxes.get(a)
         if ag is None:
             ag = boxes[a] = fcl.CollisionObject(fcl.Box(float(agent_sizes[a, 0]), float(agent_sizes[a, 1]), Z_EXTENT))
-        ego.setTransform(fcl.Transform(_rot(ego_yaws[p]), [ego_centers[p, 0], ego_centers[p, 1], 0.0]))
-        ag.setTransform(fcl.Transform(_rot(agent_yaws[a, p]), [agent_centers[a, p, 0], agent_centers[a, p, 1], 0.0]))
+        _place(ego, ego_yaws[p], ego_centers[p, 0], ego_centers[p, 1])
+        _place(ag, agent_yaws[a, p], agent_centers[a, p, 0], agent_centers[a, p, 1])
         values[a, p] = _signed_distance(ego, ag)
 
 
