@@ -45,7 +45,7 @@ class Polylines:
     @cached_property
     def _arc_keys(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per polyline the last segment and an offset that keeps the polylines apart in one sorted key
-        (segment start arc length + its polyline's offset), for `points_along`."""
+        (segment start arc length + its polyline's offset), for `local_direction`."""
         last = np.append(self.first[1:], len(self.a)) - 1
         offset = np.concatenate([[0.0], np.cumsum(self.length + 1.0)[:-1]])
         return last, offset, self.s0 + offset[self.line]
@@ -166,25 +166,37 @@ def box_polyline_distance(poly: Polylines, centers: np.ndarray, yaws: np.ndarray
     return dist, seg, poly.a[seg] + t[..., None] * (poly.b[seg] - poly.a[seg])
 
 
-def points_along(poly: Polylines, line: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """(N, 2) points at arc lengths `s` (N,) [m] along polylines `line` (N,), clipped to [0, length]."""
-    s = np.clip(s, 0.0, poly.length[line])
-    last, offset, keys = poly._arc_keys
-    k = np.searchsorted(keys, s + offset[line], side="right") - 1
-    k = np.clip(k, poly.first[line], last[line])
-    seg = poly.seg_length[k]
-    frac = np.where(seg > 0.0, (s - poly.s0[k]) / np.where(seg > 0.0, seg, 1.0), 0.0)
-    return poly.a[k] + np.clip(frac, 0.0, 1.0)[:, None] * (poly.b[k] - poly.a[k])
+@njit(cache=True)
+def _direction_kernel(a, b, s0, seg_length, length, first, last, offset, keys, line, seg, point, chord
+                      ):  # pragma: no cover (compiled)
+    out = np.empty(line.shape[0])
+    ends = np.empty((2, 2))
+    for i in range(line.shape[0]):
+        li, j = line[i], seg[i]
+        dx, dy = point[i, 0] - a[j, 0], point[i, 1] - a[j, 1]
+        s = s0[j] + np.sqrt(dx * dx + dy * dy)  # the point's arc length along its polyline
+        for e in range(2):
+            v = min(max(s - chord if e == 0 else s + chord, 0.0), length[li])
+            k = np.searchsorted(keys, v + offset[li], side="right") - 1  # the segment holding arc length v
+            k = min(max(k, first[li]), last[li])
+            frac = (v - s0[k]) / seg_length[k] if seg_length[k] > 0.0 else 0.0
+            frac = min(max(frac, 0.0), 1.0)
+            ends[e, 0] = a[k, 0] + frac * (b[k, 0] - a[k, 0])
+            ends[e, 1] = a[k, 1] + frac * (b[k, 1] - a[k, 1])
+        out[i] = np.arctan2(ends[1, 1] - ends[0, 1], ends[1, 0] - ends[0, 0])
+    return out
 
 
 def local_direction(poly: Polylines, line: np.ndarray, seg: np.ndarray, point: np.ndarray,
                     chord: float = 0.05) -> np.ndarray:
     """(N,) [rad] direction of polyline `line` at `point` (on its segment `seg`): the chord from `chord`
-    before to `chord` after it along the line."""
-    s = poly.s0[seg] + np.linalg.norm(point - poly.a[seg], axis=1)
-    a = points_along(poly, line, s - chord)
-    b = points_along(poly, line, s + chord)
-    return np.arctan2(b[:, 1] - a[:, 1], b[:, 0] - a[:, 0])
+    before to `chord` after it along the line (clipped to the line's ends)."""
+    if len(line) == 0:
+        return np.zeros(0)
+    last, offset, keys = poly._arc_keys
+    return _direction_kernel(poly.a, poly.b, poly.s0, poly.seg_length, poly.length, poly.first, last, offset, keys,
+                             np.asarray(line, np.int64), np.asarray(seg, np.int64),
+                             np.ascontiguousarray(point, np.float64), float(chord))
 
 
 @njit(cache=True)
