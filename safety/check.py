@@ -115,7 +115,7 @@ class _Footprints:
     def __init__(self, pos: np.ndarray, yaw: np.ndarray, ego):
         self.centers, self.yaws = _ego_centers(pos, yaw, ego), yaw
         self.half = (0.5 * ego.length, 0.5 * ego.width)
-        corners = box_corners(self.centers, yaw, np.full(yaw.shape, ego.length), np.full(yaw.shape, ego.width))
+        corners = box_corners(self.centers, yaw, ego.length, ego.width)
         flat = corners.reshape(-1, 2)
         self.corners = corners
         self.bbox = np.concatenate([flat.min(0), flat.max(0)])

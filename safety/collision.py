@@ -72,8 +72,7 @@ def pair_clearance(ego_centers: np.ndarray, ego_yaws: np.ndarray, ego_size: tupl
         return np.zeros((A, P))
     ego_centers = np.asarray(ego_centers, np.float64)
     values = box_signed_distance(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes)
-    with np.errstate(invalid="ignore"):  # an infinite threshold decides nothing
-        close = np.abs(values - np.broadcast_to(threshold, (A, P))) <= CONFIRM_BAND
+    close = np.abs(values - threshold) <= CONFIRM_BAND  # finite values: an infinite threshold decides nothing
     if close.any():
         _fcl_pairs(zip(*np.nonzero(close), strict=True), ego_centers, ego_yaws, ego_size, agent_centers,
                    agent_yaws, agent_sizes, values)

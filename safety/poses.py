@@ -58,14 +58,12 @@ def substep_poses(plan: np.ndarray, yaw: np.ndarray, substeps: int) -> tuple[np.
     return pos, yaws, times
 
 
-def box_corners(center: np.ndarray, yaw: np.ndarray, length: np.ndarray, width: np.ndarray) -> np.ndarray:
-    """(..., 4, 2) [m] corners of oriented boxes, counter-clockwise from front-left."""
+def box_corners(center: np.ndarray, yaw: np.ndarray, length: np.ndarray | float, width: np.ndarray | float
+                ) -> np.ndarray:
+    """(..., 4, 2) [m] corners of oriented boxes, counter-clockwise from front-left (length, width: per box
+    or one for all)."""
     center = np.asarray(center, np.float64)
-    c, s = np.cos(yaw), np.sin(yaw)
+    c, s = np.cos(yaw)[..., None], np.sin(yaw)[..., None]
     hl, hw = np.asarray(length) / 2.0, np.asarray(width) / 2.0
-    local = np.stack([np.stack([hl, hw], -1), np.stack([-hl, hw], -1),
-                      np.stack([-hl, -hw], -1), np.stack([hl, -hw], -1)], -2)  # (..., 4, 2)
-    local = np.broadcast_to(local, np.broadcast_shapes(local.shape, center.shape[:-1] + (4, 2)))
-    x = c[..., None] * local[..., 0] - s[..., None] * local[..., 1]
-    y = s[..., None] * local[..., 0] + c[..., None] * local[..., 1]
-    return np.stack([x, y], -1) + center[..., None, :]
+    lx, ly = np.stack([hl, -hl, -hl, hl], -1), np.stack([hw, hw, -hw, -hw], -1)  # (..., 4) in the box's axes
+    return np.stack([c * lx - s * ly, s * lx + c * ly], -1) + center[..., None, :]
