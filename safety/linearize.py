@@ -13,6 +13,7 @@ Row slots are fixed (capacity x T x S), so the solvers keep one structure and on
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -58,12 +59,21 @@ class Layout:
         return self.safety_rows + ROWS_PER_STEP * self.horizon
 
     def row_steps(self) -> tuple[np.ndarray, np.ndarray]:
-        """(sep_rows,) step index t (0-based pose t+1) and sub-step fraction alpha of each separation row."""
-        T, S = self.horizon, self.poses
-        t = np.repeat(np.arange(T), S)
-        alpha = np.tile(fractions(self.substeps), T)
-        slots = self.agent_slots + self.boundary_slots
-        return np.tile(t, slots), np.tile(alpha, slots)
+        """(sep_rows,) step index t (0-based pose t+1) and sub-step fraction alpha of each separation row
+        (read-only arrays, built once per layout)."""
+        return _row_steps(self)
+
+
+@lru_cache(maxsize=64)
+def _row_steps(layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+    T, S = layout.horizon, layout.poses
+    t = np.repeat(np.arange(T), S)
+    alpha = np.tile(fractions(layout.substeps), T)
+    slots = layout.agent_slots + layout.boundary_slots
+    out = np.tile(t, slots), np.tile(alpha, slots)
+    for a in out:
+        a.flags.writeable = False
+    return out
 
 
 @dataclass(frozen=True)
@@ -215,18 +225,15 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
         allowed = cfg.max_heading_error - np.broadcast_to(bound, (T,)) - buf
         # per interval (its sub-steps together) and divider: the nearest point (T, E)
         per_all, arg_all = nearest_per_polyline(ctr, yaw, hl, hw, dv.points, _starts(prep, "dividers", dv))
-        for t in range(T):
-            per, arg = per_all[t], arg_all[t]
-            cand = np.argsort(per)[:Cd]
-            for s_, e in enumerate(cand):
-                if per[e] > cfg.divider_radius + 0.5 or allowed[t] >= np.pi / 2 - 1e-3:
-                    continue
-                tan = dv.tangents[arg[e]]
-                if tan @ u[t] < 0:
-                    tan = -tan
-                dir_d[s_, t] = tan
-                dir_tan[s_, t] = np.tan(max(allowed[t], 0.0))
-                dir_on[s_, t] = True
+        cand = np.argsort(per_all, axis=1)[:, :Cd]  # (T, k) the nearest dividers of each interval
+        k = cand.shape[1]
+        on = ((np.take_along_axis(per_all, cand, 1) <= cfg.divider_radius + 0.5)
+              & (allowed < np.pi / 2 - 1e-3)[:, None])  # (T, k)
+        tan = dv.tangents[np.take_along_axis(arg_all, cand, 1)]  # (T, k, 2)
+        tan = np.where(((tan * u[:, None]).sum(-1) < 0)[..., None], -tan, tan)  # along the iterate's heading
+        dir_d[:k] = np.where(on[..., None], tan, 0.0).transpose(1, 0, 2)
+        dir_tan[:k] = np.where(on, np.tan(np.maximum(allowed, 0.0))[:, None], 0.0).T
+        dir_on[:k] = on.T
 
     cat = lambda x, y: np.concatenate([x.reshape(-1, *x.shape[3:]), y.reshape(-1, *y.shape[3:])])  # noqa: E731
     return Rows(sep_a=cat(a_a, b_a), sep_o=cat(a_o, b_o), sep_hl=cat(a_hl, np.full((Cb, T, S), hl)),

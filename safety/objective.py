@@ -6,6 +6,8 @@ i.e. (z - r)^T H (z - r) over z = [x_1, y_1, ..., x_T, y_T]. A feasible raw plan
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 
@@ -29,7 +31,9 @@ def step_cost_matrix(T: int, cfg) -> np.ndarray:
     return H1 + cfg.smooth_weight * D.T @ D
 
 
+@lru_cache(maxsize=16)
 def difference_matrix(T: int) -> np.ndarray:
-    """(2T, 2T) maps z to the stacked segments dp_t = p_t - p_{t-1} (p_0 = 0)."""
-    D = np.eye(T) - np.eye(T, k=-1)
-    return np.kron(D, np.eye(2))
+    """(2T, 2T) maps z to the stacked segments dp_t = p_t - p_{t-1} (p_0 = 0); read-only, built once per T."""
+    D = np.kron(np.eye(T) - np.eye(T, k=-1), np.eye(2))
+    D.flags.writeable = False
+    return D
