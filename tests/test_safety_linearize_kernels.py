@@ -123,3 +123,33 @@ def test_direction_rows_hold_exactly_inside_the_cone():
             assert (rows >= 0).all() == inside, (step, deg)
     off, lo_off = direction_matrix(d, tan, np.zeros(3, bool), T)
     assert not off.any() and (lo_off == -np.inf).all()
+
+
+def test_kinematic_rows_are_exact_at_the_iterate():
+    from safety import FilterConfig
+    from safety.kinematic_rows import kinematic_rows
+    from safety.linearize import iterate_headings
+
+    cfg = FilterConfig()
+    dt, v0, a0 = 0.5, 6.0, 0.5
+    s = np.array([3.2, 6.6, 10.3, 14.0, 17.2, 20.1])  # arc lengths: the speed rises, then falls
+    plan = np.stack([s, 0.02 * s**2], 1)  # a gentle left curve
+    u = iterate_headings(plan)
+    C, lo = kinematic_rows(plan, u, dt, v0, a0, cfg)
+    T = len(plan)
+    dp = np.diff(np.vstack([[0.0, 0.0], plan]), axis=0).reshape(-1)
+    v = np.linalg.norm(dp.reshape(T, 2), axis=1) / dt
+    acc = np.diff(np.concatenate([[v0], v])) / dt
+    jerk = np.diff(np.concatenate([[a0], acc])) / dt
+    row = C @ dp
+    assert np.allclose(row[:T], -v)  # speed
+    assert np.allclose(row[2 * T:3 * T] - lo[2 * T:3 * T], acc - cfg.min_accel - cfg.solver_buffer)
+    assert np.allclose(row[4 * T:5 * T] - lo[4 * T:5 * T], jerk + cfg.max_jerk - cfg.solver_buffer)
+    # the heading-change rows are linearised around the iterate: at it, they read phi -/+ dtheta
+    theta = np.arctan2(u[:, 1], u[:, 0])
+    dtheta = np.diff(np.concatenate([[0.0], theta]))
+    curv = (row[6 * T:7 * T] - lo[6 * T:7 * T], row[7 * T:] - lo[7 * T:])
+    assert np.allclose(curv[0] + curv[1], 2 * (curv[0] + dtheta))  # phi - dtheta and phi + dtheta
+    assert (curv[0] > 0).all() and (curv[1] > 0).all()  # this curve is within the limits
+    off = kinematic_rows(plan, u, dt, v0, a0, FilterConfig(kinematics=False))
+    assert (off[1] == -np.inf).all() and not off[0].any()
