@@ -12,8 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from safety.poses import STATIONARY, headings, segments, wrap_angle
+from safety.poses import STATIONARY
 
 MIN_ARC = 0.5  # [m] curvature is only defined (and checked) over arcs at least this long
 
@@ -28,22 +29,34 @@ class Profile:
     progress: np.ndarray  # (T,) [m] segment length along the previous heading (negative = reversing)
 
 
+@njit(cache=True)
+def _profile_kernel(plan, dt, speed0, accel0, stationary, min_arc):  # pragma: no cover (compiled)
+    T = plan.shape[0]
+    speed, accel, jerk = np.empty(T), np.empty(T), np.empty(T)
+    curvature, lat, progress = np.empty(T), np.empty(T), np.empty(T)
+    v_prev, a_prev, yaw_prev, len_prev = speed0, accel0, 0.0, 0.0
+    for t in range(T):
+        px, py = (plan[t - 1, 0], plan[t - 1, 1]) if t else (0.0, 0.0)
+        sx, sy = plan[t, 0] - px, plan[t, 1] - py
+        length = np.sqrt(sx * sx + sy * sy)
+        speed[t] = length / dt
+        accel[t] = (speed[t] - v_prev) / dt
+        jerk[t] = (accel[t] - a_prev) / dt
+        yaw = np.arctan2(sy, sx) if length >= stationary else yaw_prev  # held while stopped
+        dyaw = abs(np.pi - np.mod(np.pi - (yaw - yaw_prev), 2 * np.pi))
+        arc = 0.5 * (length + len_prev)
+        curvature[t] = dyaw / max(arc, 1e-9) if length >= stationary and arc >= min_arc else 0.0
+        vbar = 0.5 * (speed[t] + v_prev)
+        lat[t] = vbar**2 * curvature[t]
+        progress[t] = sx * np.cos(yaw_prev) + sy * np.sin(yaw_prev)
+        v_prev, a_prev, yaw_prev, len_prev = speed[t], accel[t], yaw, length
+    return speed, accel, jerk, curvature, lat, progress
+
+
 def profile(plan: np.ndarray, dt: float, speed0: float, accel0: float = 0.0) -> Profile:
-    seg = segments(plan)
-    length = np.linalg.norm(seg, axis=1)
-    speed = length / dt
-    v = np.concatenate([[speed0], speed])
-    accel = np.diff(v) / dt
-    jerk = np.diff(np.concatenate([[accel0], accel])) / dt
-    yaw = headings(plan)
-    yaw_prev = np.concatenate([[0.0], yaw[:-1]])
-    dyaw = np.abs(wrap_angle(yaw - yaw_prev))
-    arc = 0.5 * (length + np.concatenate([[0.0], length[:-1]]))
-    curvature = np.where((length >= STATIONARY) & (arc >= MIN_ARC), dyaw / np.maximum(arc, 1e-9), 0.0)
-    vbar = 0.5 * (v[1:] + v[:-1])
-    lat = vbar**2 * curvature
-    progress = seg[:, 0] * np.cos(yaw_prev) + seg[:, 1] * np.sin(yaw_prev)
-    return Profile(speed, accel, jerk, curvature, lat, progress)
+    """The plan's kinematic quantities (one compiled loop; the discretisation above)."""
+    return Profile(*_profile_kernel(np.ascontiguousarray(plan, np.float64).reshape(-1, 2), float(dt), float(speed0),
+                                    float(accel0), float(STATIONARY), float(MIN_ARC)))
 
 
 def kinematic_violations(plan: np.ndarray, dt: float, speed0: float, accel0: float, cfg, tol: float) -> list[str]:
