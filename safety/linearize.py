@@ -19,10 +19,15 @@ import numpy as np
 
 from safety.check import barrier_bound
 from safety.kinematic_rows import ROWS_PER_STEP
-from safety.linearize_kernels import agent_separation, nearest_per_polyline
+from safety.linearize_kernels import (
+    agent_choice,
+    agent_separation,
+    agent_slots,
+    boundary_slots,
+    nearest_per_polyline,
+)
 from safety.poses import STATIONARY, segments
 from safety.prepare import Prepared
-from safety.separation import half_extent
 
 
 @dataclass(frozen=True)
@@ -125,6 +130,15 @@ def _starts(prep: Prepared, name: str, mp) -> np.ndarray:
     return prep.cache[key]
 
 
+def _cached_bound(prep: Prepared, key: tuple, h0: np.ndarray, times: np.ndarray, cfg) -> np.ndarray:
+    """barrier_bound(h0, times) as a contiguous array, once per scene (plan-independent)."""
+    key = key + (cfg.t0_relaxation, cfg.barrier_rate)
+    if key not in prep.cache:
+        prep.cache[key] = np.ascontiguousarray(np.broadcast_to(barrier_bound(h0, times, cfg),
+                                                                np.broadcast_shapes(h0.shape, times.shape)))
+    return prep.cache[key]
+
+
 def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
     inp = prep.inp
     ego = inp.ego
@@ -150,8 +164,6 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
         alpha = fractions(layout.substeps)
         ac = prev[:, :, None] + alpha[None, None, :, None] * (nxt - prev)[:, :, None]  # (A, T, S, 2)
         ay = np.repeat(tr.yaws[:, 1:, None], len(alpha), 2)
-        ahl = np.broadcast_to(tr.sizes[:, 0, None, None] / 2, ay.shape)
-        ahw = np.broadcast_to(tr.sizes[:, 1, None, None] / 2, ay.shape)
         centre = cfg.agent_rule == "centre"
         if centre:
             ihl, ihw, irot = cfg.agent_front_margin, cfg.agent_side_margin, False
@@ -170,24 +182,15 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
         real, real_ax, infl, infl_ax = agent_separation(
             np.ascontiguousarray(ctr.reshape(P, 2)), np.ascontiguousarray(yaw.reshape(P)), flat_c, flat_y, half_l,
             half_w, hl, hw, ihl, ihw, centre, real_ax0, infl_ax0, True)
-        real, infl = real.reshape(ay.shape), infl.reshape(ay.shape)
-        real_ax, infl_ax = real_ax.reshape(ac.shape), infl_ax.reshape(ac.shape)
-        bound = barrier_bound(prep.h0_inflated[:, None, None], times[None], cfg)
-        use_real = (real - buf) < (infl - bound)
-        slack = np.where(use_real, real - buf, infl - bound)
-        order = np.argsort(slack.reshape(len(tr), -1).min(1))[:Ca]
-        k = len(order)
-        ur, ax = use_real[order], np.where(use_real[order, ..., None], real_ax[order], infl_ax[order])
-        need = np.where(ur, buf, bound[order] + buf)
-        ah = half_extent(ax, ay[order], ahl[order], ahw[order])
-        if cfg.agent_rule == "centre":
-            ah = np.where(ur, ah, 0.0)
-        a_a[:k] = ax
-        a_o[:k] = (ax * ac[order]).sum(-1) + ah + need
-        a_hl[:k] = np.where(ur, hl, ihl)
-        a_hw[:k] = np.where(ur, hw, ihw)
-        a_rot[:k] = np.where(ur, True, irot)
-        a_on[:k] = later[None]
+        # per row the tighter of the real and the inflated requirement; the agents with the least slack first
+        bound = _cached_bound(prep, ("agent_bound", layout.substeps), prep.h0_inflated[:, None], times.reshape(1, P),
+                              cfg)  # (A, P)
+        use_real, worst = agent_choice(real, infl, bound, buf)
+        order = np.argsort(worst)[:Ca]
+        agent_slots(order, use_real, real_ax, infl_ax, bound, flat_c, flat_y, half_l, half_w, buf, hl, hw, ihl, ihw,
+                    irot, centre, later.reshape(P),
+                    a_a.reshape(Ca, P, 2), a_o.reshape(Ca, P), a_hl.reshape(Ca, P), a_hw.reshape(Ca, P),
+                    a_rot.reshape(Ca, P), a_on.reshape(Ca, P))
 
     # --- boundaries: per pose the nearest polylines' nearest points ---
     Cb = layout.boundary_slots
@@ -199,19 +202,14 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
         # nearest point of each polyline per pose (T, S, E)
         per, best = nearest_per_polyline(ctr.reshape(T * S, 1, 2), yaw.reshape(T * S, 1), hl, hw, mp.points,
                                          _starts(prep, "boundaries", mp))
-        per, best = per.reshape(T, S, -1), best.reshape(T, S, -1)
-        bound = barrier_bound(mp.h0[None, None, :], times[..., None], cfg)  # (T, S, E)
-        rank = np.argsort(per - bound, axis=-1)[..., :Cb]  # (T, S, k)
-        k = rank.shape[-1]
-        pts_idx = np.take_along_axis(best, rank, -1)  # (T, S, k)
-        q = mp.points[pts_idx]  # (T, S, k, 2)
+        bound = _cached_bound(prep, ("boundary_bound", layout.substeps), mp.h0[None, :], times.reshape(-1, 1),
+                              cfg)  # (T S, E)
+        rank = np.argsort(per - bound, axis=-1)[:, :Cb]  # (T S, k) the nearest polylines first
         # the local half-plane of the polyline, on the side the ego started from: a plan that has already
         # crossed is pulled back rather than pushed on (the point's own gradient would point away)
-        gg = mp.normals[pts_idx]  # (T, S, k, 2)
-        need = cfg.boundary_margin + np.take_along_axis(bound, rank, -1) + buf
-        b_a[:k] = np.moveaxis(gg, 2, 0)
-        b_o[:k] = np.moveaxis((gg * q).sum(-1) + need, 2, 0)
-        b_on[:k] = later[None]
+        boundary_slots(rank, best, bound, mp.points, mp.normals, cfg.boundary_margin, buf,
+                       b_a.reshape(Cb, T * S, 2), b_o.reshape(Cb, T * S))
+        b_on[:rank.shape[1]] = later[None]
 
     # --- direction: dividers near the poses of each interval ---
     Cd = layout.divider_slots

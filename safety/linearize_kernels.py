@@ -6,8 +6,10 @@ round's cost, so the inner parts are loops here, with the same arithmetic as the
   inflated ego box against the agent box, then the axes made consistent along the plan (an overlapping
   pose, or one clear on the far side, keeps the last separated pose's axis, or before any the axis that
   separates the ego standing at t0), and the separation along the kept axis;
-- `nearest_per_polyline`: per pose group and polyline, the smallest ego-box-to-point distance and the
-  first point reaching it;
+- `agent_choice` / `agent_slots`: per row the tighter of the real and the inflated requirement, and the
+  slots of the agents with the least slack (the ordering itself stays numpy's argsort);
+- `nearest_per_polyline` / `boundary_slots`: per pose group and polyline, the smallest ego-box-to-point
+  distance and the first point reaching it; the boundary slots of the nearest polylines;
 - `separation_matrix` / `direction_matrix`: the QP's dense rows over the positions z from the linearised
   separation rows and direction cones (safety.qp_backend.constraint_rows).
 Callers own the shapes; nothing here allocates beyond its outputs.
@@ -194,3 +196,58 @@ def direction_matrix(d, tan, on, T):  # pragma: no cover
             if t >= 1:
                 A[row, 2 * t - 2], A[row, 2 * t - 1] = -cx, -cy
     return A, lo
+
+
+@njit(cache=True)
+def agent_choice(real, infl, bound, buf):  # pragma: no cover
+    """Per agent and pose (A, P) whether the real-footprint row is the tighter one (its slack real - buf
+    below the inflated row's infl - bound), and per agent the smallest slack over the poses (A,)."""
+    A, P = real.shape
+    use_real = np.empty((A, P), np.bool_)
+    worst = np.empty(A)
+    for i in range(A):
+        w = np.inf
+        for p in range(P):
+            r, f = real[i, p] - buf, infl[i, p] - bound[i, p]
+            use_real[i, p] = r < f
+            w = min(w, r if r < f else f)
+        worst[i] = w
+    return use_real, worst
+
+
+@njit(cache=True)
+def agent_slots(order, use_real, real_ax, infl_ax, bound, ctr, yaw, half_l, half_w, buf, hl, hw, ihl, ihw, irot,
+                centre, later, a_a, a_o, a_hl, a_hw, a_rot, a_on):  # pragma: no cover
+    """Fill the first len(order) agent slots (slot arrays (Ca, P, ...), written in place) with the rows of
+    the agents `order`: per pose the tighter box's axis, offset (the agent's support along it plus the
+    required clearance), ego half sizes and whether the ego box turns with the heading."""
+    P = later.shape[0]
+    for k in range(order.shape[0]):
+        i = order[k]
+        for p in range(P):
+            ur = use_real[i, p]
+            ax, ay = (real_ax[i, p, 0], real_ax[i, p, 1]) if ur else (infl_ax[i, p, 0], infl_ax[i, p, 1])
+            need = buf if ur else bound[i, p] + buf
+            ah = _support(ax, ay, np.cos(yaw[i, p]), np.sin(yaw[i, p]), half_l[i], half_w[i])
+            if centre and not ur:
+                ah = 0.0
+            a_a[k, p, 0], a_a[k, p, 1] = ax, ay
+            a_o[k, p] = ax * ctr[i, p, 0] + ay * ctr[i, p, 1] + ah + need
+            a_hl[k, p], a_hw[k, p] = (hl, hw) if ur else (ihl, ihw)
+            a_rot[k, p] = True if ur else irot
+            a_on[k, p] = later[p]
+
+
+@njit(cache=True)
+def boundary_slots(rank, best, bound, points, normals, margin, buf, b_a, b_o):  # pragma: no cover
+    """Fill the boundary slots (b_a (Cb, G, 2), b_o (Cb, G), in place) of G poses from each pose's
+    polylines in `rank` order (G, k): the polyline's nearest point `best` (G, E), its local normal towards
+    the ego's t0 side and the offset margin + bound + buf beyond the point along it."""
+    G, k = rank.shape
+    for g in range(G):
+        for j in range(k):
+            e = rank[g, j]
+            n = best[g, e]
+            gx, gy = normals[n, 0], normals[n, 1]
+            b_a[j, g, 0], b_a[j, g, 1] = gx, gy
+            b_o[j, g] = gx * points[n, 0] + gy * points[n, 1] + (margin + bound[g, e] + buf)

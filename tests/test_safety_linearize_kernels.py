@@ -153,3 +153,37 @@ def test_kinematic_rows_are_exact_at_the_iterate():
     assert (curv[0] > 0).all() and (curv[1] > 0).all()  # this curve is within the limits
     off = kinematic_rows(plan, u, dt, v0, a0, FilterConfig(kinematics=False))
     assert (off[1] == -np.inf).all() and not off[0].any()
+
+
+def test_agent_rows_keep_the_tighter_requirement_and_the_closest_agents():
+    from safety.linearize_kernels import agent_choice, agent_slots
+
+    real = np.array([[1.0, 0.5], [3.0, 2.0], [0.2, 4.0]])  # (A = 3, P = 2) separations
+    infl = np.array([[-1.0, 0.6], [1.0, 1.5], [0.3, -2.0]])
+    bound = np.array([[-0.5, -0.5], [0.0, 0.0], [0.0, 0.0]])  # agent 0 is short at t0 (barrier bound)
+    buf = 0.04
+    use_real, worst = agent_choice(real, infl, bound, buf)
+    expect = (real - buf) < (infl - bound)
+    assert np.array_equal(use_real, expect)
+    assert np.allclose(worst, np.where(expect, real - buf, infl - bound).min(1))
+    order = np.argsort(worst)[:2]  # two slots: agents 2 and 0
+    assert list(order) == [2, 0]
+    rng = np.random.default_rng(3)
+    real_ax = rng.normal(size=(3, 2, 2))
+    infl_ax = rng.normal(size=(3, 2, 2))
+    ctr, yaw = rng.normal(size=(3, 2, 2)), rng.normal(size=(3, 2))
+    half_l, half_w = np.array([2.0, 2.5, 1.0]), np.array([1.0, 0.9, 0.5])
+    out = [np.zeros((2, 2, 2)), np.zeros((2, 2)), np.zeros((2, 2)), np.zeros((2, 2)), np.zeros((2, 2), bool),
+           np.zeros((2, 2), bool)]
+    agent_slots(order, use_real, real_ax, infl_ax, bound, ctr, yaw, half_l, half_w, buf, 2.0, 0.9, 5.0, 2.4, True,
+                False, np.array([True, True]), *out)
+    a_a, a_o, a_hl = out[0], out[1], out[2]
+    for k, i in enumerate(order):
+        for p in range(2):
+            ur = use_real[i, p]
+            ax = real_ax[i, p] if ur else infl_ax[i, p]
+            c, s = np.cos(yaw[i, p]), np.sin(yaw[i, p])
+            support = half_l[i] * abs(ax[0] * c + ax[1] * s) + half_w[i] * abs(-ax[0] * s + ax[1] * c)
+            assert np.array_equal(a_a[k, p], ax)
+            assert np.isclose(a_o[k, p], ax @ ctr[i, p] + support + (buf if ur else bound[i, p] + buf))
+            assert a_hl[k, p] == (2.0 if ur else 5.0)
