@@ -73,14 +73,14 @@ def _agents(inp, cfg, tracks: Tracks, pos, yaw, times, failures, short_out) -> t
     P = pos.shape[0] * S
     e_pos, e_yaw = pos.reshape(P, 2), yaw.reshape(P)
     e_ctr = _ego_centers(e_pos, e_yaw, ego)
-    a_pos, a_yaw = interpolate(tracks, S)
+    key = _tracks_key(tracks)
+    a_pos, a_yaw = _cached(inp, ("interpolated", key, S), lambda: _read_only(*interpolate(tracks, S)))
     A = len(tracks)
     a_pos, a_yaw = a_pos.reshape(A, P, 2), a_yaw.reshape(A, P)
     tau = times.reshape(P)
     c0 = _ego_centers(np.zeros((1, 2)), np.zeros(1), ego)
     # real footprint: never touches after t0
     real = (ego.length, ego.width)
-    key = _tracks_key(tracks)
     coll0 = _cached(inp, ("coll0", key), lambda: min_clearance(
         c0, np.zeros(1), real, tracks.centers[:, :1], tracks.yaws[:, :1], tracks.sizes, 0.0)[1])
     vals, coll = min_clearance(e_ctr, e_yaw, real, a_pos, a_yaw, tracks.sizes, cfg.tolerance)
@@ -144,6 +144,13 @@ def _cached(inp, key, make):
 def _t0_footprint(inp) -> _Footprints:
     """The footprint at t0 (rear axle at the origin, heading 0), once per scene."""
     return _cached(inp, ("t0_footprint",), lambda: _Footprints(np.zeros((1, 2)), np.zeros(1), inp.ego))
+
+
+def _read_only(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The arrays, marked read-only (cached values shared by the candidates of one scene)."""
+    for a in arrays:
+        a.flags.writeable = False
+    return arrays
 
 
 def _tracks_key(tracks: Tracks) -> int:
@@ -238,8 +245,8 @@ def _shapely_heading_error(lines: np.ndarray, polys: np.ndarray, yaws: np.ndarra
     near = shapely.get_point(shapely.shortest_line(lines, polys), 0)  # the point on the divider
     s = shapely.line_locate_point(lines, near)
     length = shapely.length(lines)
-    a = shapely.get_coordinates(shapely.line_interpolate_point(lines, np.clip(s - CHORD, 0, length)))
-    b = shapely.get_coordinates(shapely.line_interpolate_point(lines, np.clip(s + CHORD, 0, length)))
+    ends = np.concatenate([np.clip(s - CHORD, 0, length), np.clip(s + CHORD, 0, length)])
+    a, b = np.split(shapely.get_coordinates(shapely.line_interpolate_point(np.concatenate([lines, lines]), ends)), 2)
     err = np.abs(wrap_angle(yaws - np.arctan2(b[:, 1] - a[:, 1], b[:, 0] - a[:, 0])))
     return np.minimum(err, np.pi - err)
 
