@@ -16,6 +16,7 @@ import scipy.sparse as sp
 
 from safety.linearize import Layout, linearize
 from safety.objective import step_cost_matrix
+from safety.osqp_step import StepSize
 from safety.prepare import Prepared
 from safety.row_packing import binding_rows, pack, row_capacity
 from safety.slack_prices import SOFT_ITER_FACTOR, slack_prices
@@ -71,6 +72,7 @@ class PathProblem:
                           eps_abs=1e-4 if not soft else 1e-3, eps_rel=1e-4 if not soft else 1e-3,
                           max_iter=cfg.osqp_max_iter if not soft else int(SOFT_ITER_FACTOR * cfg.osqp_max_iter),
                           polishing=False, verbose=False, warm_starting=True, eps_prim_inf=1e-4)
+        self._rho = StepSize(self.solver)
 
     def solve(self, s_raw, A_s, l_s, center, radius, price=None):
         """`price` (m_lin,): slack price per row, required by the soft problem."""
@@ -89,10 +91,12 @@ class PathProblem:
             u = np.concatenate([u, np.full(self.ns, np.inf)])
             Ax = np.concatenate([Ax, np.ones(2 * self.ns)])
         self.solver.update(q=q, l=lo, u=u, Ax=Ax)
-        # warm start at the iterate with zero duals (rows are packed anew; no dependence on earlier scenes)
+        # warm start at the iterate with zero duals and the initial step size (rows are packed anew; no
+        # dependence on earlier scenes)
         x0 = np.concatenate([center, np.zeros(self.ns)]) if self.soft else center
         self.solver.warm_start(x=x0, y=np.zeros(self.m + self.ns))
-        return self.solver.solve(raise_error=False)
+        self._rho.reset()
+        return self._rho.seen(self.solver.solve(raise_error=False))
 
 
 def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_fn, rounds: int = 3

@@ -20,6 +20,7 @@ from safety.kinematic_rows import kinematic_rows
 from safety.linearize import Layout, Rows, linearize
 from safety.linearize_kernels import direction_matrix, separation_matrix
 from safety.objective import cost_matrix, difference_matrix
+from safety.osqp_step import StepSize
 from safety.path_speed import retime_along_path
 from safety.prepare import Prepared
 from safety.row_packing import binding_rows, pack, row_capacity
@@ -92,6 +93,7 @@ class _Problem:
                           eps_rel=cfg.osqp_eps if not soft else max(cfg.osqp_eps, 1e-3),
                           max_iter=cfg.osqp_max_iter if not soft else int(SOFT_ITER_FACTOR * cfg.osqp_max_iter), eps_prim_inf=1e-4,
                           polishing=False, verbose=False, warm_starting=True, check_termination=5)
+        self._rho = StepSize(self.solver)
 
     def solve(self, raw: np.ndarray, A_z: np.ndarray, l_rows: np.ndarray, center: np.ndarray | None = None,
               radius: float = np.inf, price: np.ndarray | None = None):
@@ -113,12 +115,13 @@ class _Problem:
             u = np.concatenate([u, np.full(ns, np.inf)])
             Ax = np.concatenate([Ax, np.ones(2 * ns)])
         self.solver.update(q=q, l=lo, u=u, Ax=Ax)
-        # warm start at the iterate with zero duals: the rows are packed anew each round (the previous
-        # duals belong to other rows, often of another scene), and the result no longer depends on
-        # which scenes this structure solved before
+        # warm start at the iterate with zero duals and the initial step size: the rows are packed anew
+        # each round (the previous duals belong to other rows, often of another scene), and the result
+        # does not depend on which scenes this structure solved before
         x0 = np.concatenate([c, np.zeros(self.n_safe)]) if self.soft else c
         self.solver.warm_start(x=x0, y=np.zeros(self.m + (self.n_safe if self.soft else 0)))
-        return self.solver.solve(raise_error=False)
+        self._rho.reset()
+        return self._rho.seen(self.solver.solve(raise_error=False))
 
 
 class QPBackend:

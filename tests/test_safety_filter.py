@@ -177,3 +177,18 @@ def test_a_failing_backend_ends_in_fallback_not_an_exception():
     assert r.status == FilterStatus.FALLBACK and "RuntimeError" in r.message
     assert r.trajectory[-1, 3] < inp.ego.speed  # braking along the raw path
     honest(f, inp, r)
+
+
+def test_a_plan_does_not_depend_on_the_plans_filtered_before_it():
+    # the solver structures are reused across scenes; OSQP's adapted step size must not carry over
+    from safety.random_scene import random_scene
+
+    rng = np.random.default_rng(7)
+    scenes = [random_scene(rng, int(rng.choice([4, 8, 32])), 20, token=str(i), near_fraction=0.5) for i in range(12)]
+    batch = SafetyFilter(FilterConfig()).filter_batch(scenes)
+    changed = [r for r in batch if r.status in (FilterStatus.SOLVED, FilterStatus.RELAXED)]
+    assert len(changed) >= 4  # the comparison covers plans the solver produced
+    for x, r in zip(scenes, batch, strict=True):
+        alone = SafetyFilter(FilterConfig()).filter(x)
+        assert alone.status == r.status
+        assert np.abs(alone.trajectory - r.trajectory).max() <= 1e-6
