@@ -18,11 +18,12 @@ from safety.linearize import Layout, linearize
 from safety.objective import step_cost_matrix
 from safety.osqp_step import StepSize
 from safety.prepare import Prepared
-from safety.row_packing import binding_rows, pack, row_capacity
+from safety.row_packing import binding_rows, certainly_infeasible, pack, row_capacity
 from safety.slack_prices import SOFT_ITER_FACTOR, slack_prices
 
 EXTEND = 30.0  # [m] straight extension beyond the raw path's end
 INF = osqp.constant("OSQP_INFTY")
+HARD_EPS = 1e-4  # OSQP tolerance of the hard re-timing problem
 
 
 def _path(plan: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -69,7 +70,7 @@ class PathProblem:
         self.m, self.ns = m, ns
         self.solver = osqp.OSQP()
         self.solver.setup(P, np.zeros(T + ns), A, np.full(m + ns, -np.inf), np.full(m + ns, np.inf),
-                          eps_abs=1e-4 if not soft else 1e-3, eps_rel=1e-4 if not soft else 1e-3,
+                          eps_abs=HARD_EPS if not soft else 1e-3, eps_rel=HARD_EPS if not soft else 1e-3,
                           max_iter=cfg.osqp_max_iter if not soft else int(SOFT_ITER_FACTOR * cfg.osqp_max_iter),
                           polishing=False, verbose=False, warm_starting=True, eps_prim_inf=1e-4)
         self._rho = StepSize(self.solver)
@@ -123,6 +124,8 @@ def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_
         res = None
         for soft in (False, True):
             rad = radius if not soft else min(radius, 4.0)
+            if not soft and certainly_infeasible(A_s, l_s, s, rad, HARD_EPS):
+                continue  # a row no re-timing within the trust region satisfies: straight to minimum violation
             keep = binding_rows(A_s, l_s, s, rad)  # only rows that can bind (same feasible set)
             cap = row_capacity(int(keep.sum()))
             A_p, l_p, price_p = pack(A_s, l_s, price, keep, cap)

@@ -23,7 +23,7 @@ from safety.objective import cost_matrix, difference_matrix
 from safety.osqp_step import StepSize
 from safety.path_speed import retime_along_path
 from safety.prepare import Prepared
-from safety.row_packing import binding_rows, pack, row_capacity
+from safety.row_packing import binding_rows, certainly_infeasible, pack, row_capacity
 from safety.slack_prices import SOFT_ITER_FACTOR, slack_prices
 
 INF = osqp.constant("OSQP_INFTY")  # OSQP reads bounds beyond this as infinite; finite huge ones hurt its scaling
@@ -164,9 +164,12 @@ class QPBackend:
             # rounds, and every minimum-violation round, stay within the trust region where the
             # linearisation holds
             radius = np.inf if it == 1 else cfg.trust_region
-            res = self._solve_packed(layout, False, raw, A_z, l_rows, plan, radius)
-            status = res.info.status_val
-            soft = status not in OK_STATUS
+            if certainly_infeasible(A_z, l_rows, plan.reshape(-1), radius, cfg.osqp_eps):
+                soft = True  # a row no point of the trust region satisfies: straight to minimum violation
+            else:
+                res = self._solve_packed(layout, False, raw, A_z, l_rows, plan, radius)
+                status = res.info.status_val
+                soft = status not in OK_STATUS
             if soft:  # this round's linearisation has no feasible point: minimum violation instead
                 res = self._solve_packed(layout, True, raw, A_z, l_rows, plan, min(radius, cfg.trust_region_soft))
                 status = res.info.status_val
