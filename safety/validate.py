@@ -113,7 +113,8 @@ def validate_input(inp: FilterInput) -> str | None:
     labels = np.asarray(inp.map_labels)
     if labels.shape != (M,):
         return f"map.label: {labels.shape[0] if labels.ndim else 'no'} labels for {M} map elements"
-    if M and not np.isin(labels, (0, 1, 2)).all():
+    numeric = labels.dtype.kind in "iuf"  # a numeric check is several times cheaper than np.isin
+    if M and not (((labels == 0) | (labels == 1) | (labels == 2)).all() if numeric else np.isin(labels, (0, 1, 2)).all()):
         return "map.label: must be divider (0), ped_crossing (1) or boundary (2)"
     mscores, msg = _array(inp.map_scores, "map.score", (M,))
     if msg:
