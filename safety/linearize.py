@@ -176,7 +176,7 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
         if key not in prep.cache:  # the axes separating the ego standing at t0: the same for every iterate
             c0 = np.tile(np.array([ego.rear_axle_to_center, 0.0]), (P, 1))
             _, r_ax0, _, i_ax0 = agent_separation(c0, np.zeros(P), flat_c, flat_y, half_l, half_w, hl, hw, ihl,
-                                                  ihw, centre, flat_c, flat_c, False)
+                                                  ihw, centre, flat_c, flat_c, False)  # (t0 axes unread here)
             prep.cache[key] = (r_ax0, i_ax0)
         real_ax0, infl_ax0 = prep.cache[key]
         real, real_ax, infl, infl_ax = agent_separation(
@@ -199,7 +199,7 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
     b_on = np.zeros((Cb, T, S), bool)
     mp = prep.boundaries
     if cfg.boundary and mp.count:
-        # nearest point of each polyline per pose (T, S, E)
+        # nearest point of each polyline per pose (T S, E)
         per, best = nearest_per_polyline(ctr.reshape(T * S, 1, 2), yaw.reshape(T * S, 1), hl, hw, mp.points,
                                          _starts(prep, "boundaries", mp))
         bound = _cached_bound(prep, ("boundary_bound", layout.substeps), mp.h0[None, :], times.reshape(-1, 1),
