@@ -5,19 +5,23 @@ current iterate), but the ego pose is exact: the heading u_t = (dp_t + delta u_r
 footprint and moves its centre with the plan (delta = 0.1 m keeps it defined while stopped, where it
 follows the reference heading), speeds are |dp_t| / dt, heading changes are atan2 of consecutive headings,
 curvature and lateral acceleration are bounded on the exact arc. Every row has a slack priced at
-`slack_weight`. One `nlpsol` (expand=True, SX) per (horizon, capacity), with all numbers as parameters;
-each call only passes new parameter values, bounds and the warm start. IPOPT from a cold start at the raw
+`slack_weight`. Separation rows more than FAR_ROW clear at the warm start are left out of a round, and
+the others packed into the first row slots of their pose (`pack_rows`), so the NLP is only as large as
+the rows that can bind. One `nlpsol` (expand=True, SX) per (horizon, row slots per pose), with all
+numbers as parameters; each call only passes new parameter values, bounds and the warm start. IPOPT from a cold start at the raw
 plan fails on hard scenes; from the QP solution it converges. The QP's plans stay behind the NLP's own as
 candidates for the wrapper's verification (where IPOPT fails, the message says so).
 """
 
 from __future__ import annotations
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 
 from safety.backend import SolveOutput
-from safety.linearize import Layout, linearize
+from safety.linearize import Layout, Rows, linearize
 from safety.objective import cost_matrix
 from safety.prepare import Prepared
 from safety.qp_backend import QPBackend, layout_for
@@ -113,6 +117,51 @@ class _NLP:
                                [inp.dt, inp.ego.speed, inp.ego.accel, inp.ego.rear_axle_to_center]])
 
 
+SLOT_STEPS = (1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64, 96, 128)  # row slots per pose of the cached NLPs
+
+
+def separation_values(plan: np.ndarray, rows: Rows, layout: Layout, rc: float) -> np.ndarray:
+    """(R,) the NLP's separation rows at `plan` (T, 2), with its exact pose (the heading of the segment,
+    regularised towards the iterate's), in numpy: which rows are near enough to enter the NLP."""
+    t_idx, alpha = layout.row_steps()
+    prev = np.vstack([np.zeros((1, 2)), plan[:-1]])
+    w = plan - prev + DELTA * rows.heading
+    u = (w / np.sqrt((w * w).sum(1) + EPS)[:, None])[t_idx]
+    c = (1 - alpha)[:, None] * prev[t_idx] + alpha[:, None] * plan[t_idx] + rc * u
+    a = rows.sep_a
+    sabs = lambda x: np.sqrt(x * x + EPS)  # noqa: E731
+    he_rot = rows.sep_hl * sabs((a * u).sum(1)) + rows.sep_hw * sabs(-a[:, 0] * u[:, 1] + a[:, 1] * u[:, 0])
+    he_fix = rows.sep_hl * sabs(a[:, 0]) + rows.sep_hw * sabs(a[:, 1])
+    rot = rows.sep_rot.astype(float)
+    return (a * c).sum(1) - (rot * he_rot + (1 - rot) * he_fix) - rows.sep_o
+
+
+def pack_rows(rows: Rows, keep: np.ndarray, layout: Layout) -> tuple[Rows, Layout]:
+    """The separation rows `keep` (R,) of `rows`, moved into the first slots of their pose (row order
+    slot-major, as in safety.linearize), in a layout with just enough slots per pose (SLOT_STEPS); the
+    direction and kinematic rows as they are. Empty slots are off."""
+    G = layout.horizon * layout.poses  # poses of one slot
+    slots = layout.agent_slots + layout.boundary_slots
+    k = keep.reshape(slots, G)
+    rank = np.cumsum(k, axis=0) - 1  # (slots, G) the slot each kept row moves to
+    need = int(k.sum(0).max(initial=0))
+    cap = min(next((c for c in SLOT_STEPS if c >= need), need), slots) if need else 1  # never above the layout's
+    packed = Layout(layout.horizon, layout.substeps, cap, 0, layout.divider_slots)
+    src = np.nonzero(k.reshape(-1))[0]
+    dst = rank.reshape(-1)[src] * G + src % G
+
+    def move(x: np.ndarray, fill) -> np.ndarray:
+        out = np.full((cap * G,) + x.shape[1:], fill, dtype=x.dtype)
+        out[dst] = x[src]
+        return out
+
+    on = np.zeros(cap * G, bool)
+    on[dst] = True
+    return dataclasses.replace(rows, sep_a=move(rows.sep_a, 0.0), sep_o=move(rows.sep_o, 0.0),
+                               sep_hl=move(rows.sep_hl, 0.0), sep_hw=move(rows.sep_hw, 0.0),
+                               sep_rot=move(rows.sep_rot, True), sep_on=on), packed
+
+
 class NLPBackend:
     name = "nlp"
 
@@ -126,19 +175,22 @@ class NLPBackend:
         raw = np.asarray(inp.plan, np.float64)
         T = len(raw)
         layout = layout_for(T, prep, cfg)
-        if layout not in self._problems:
-            self._problems[layout] = _NLP(layout, cfg)
-        nlp = self._problems[layout]
         warm = self.qp.solve(prep, cfg)
         plan = warm.plan if warm.converged else raw.copy()
         iterations, plans, ok, msg = warm.iterations, [], False, ""
         for _ in range(2):  # outer rounds: rows re-chosen around the NLP's own solution
             rows = linearize(prep, plan, cfg, layout)
+            # separation rows already FAR_ROW clear at the warm start cannot bind near it: left out (the
+            # next outer round re-chooses them around the NLP's own solution; the verifier checks all);
+            # the others are packed into a structure with as few row slots as they need
+            near = rows.sep_on & (separation_values(plan, rows, layout, inp.ego.rear_axle_to_center) <= FAR_ROW)
+            rows, packed = pack_rows(rows, near, layout)
+            if packed not in self._problems:
+                self._problems[packed] = _NLP(packed, cfg)
+            nlp = self._problems[packed]
             par = nlp.params(raw, rows, inp)
             g0 = np.asarray(nlp.g_fun(plan.reshape(-1), par)).reshape(-1)
-            # separation rows already FAR_ROW clear at the warm start cannot bind near it: left out (the
-            # next outer round re-chooses them around the NLP's own solution; the verifier checks all)
-            sep_on = rows.sep_on & (g0[:nlp.R] <= FAR_ROW)
+            sep_on = rows.sep_on
             on = np.concatenate([sep_on, rows.dir_on, rows.dir_on, np.full(nlp.n_kin, cfg.kinematics)])
             buf = np.concatenate([np.full(nlp.R, 0.0), np.zeros(2 * nlp.D), np.full(nlp.n_kin, cfg.solver_buffer)])
             lbg = np.where(on, buf, -np.inf)
