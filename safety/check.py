@@ -255,7 +255,7 @@ def _heading_margin(inp, cfg, fp: _Footprints, keep: np.ndarray, bound: np.ndarr
     """(P,) allowed minus actual heading error against the dividers `keep` (L,) within the radius (inf where
     none), at the divider's point nearest to the footprint; where the footprint meets the divider, at the
     point where the divider's first meeting segment enters it (any shared point would be nearest).
-    Numpy for the bulk; shapely recomputes every pair of a footprint apart from its divider that lies within
+    Compiled geometry for the bulk; shapely recomputes every pair of a footprint apart from its divider that lies within
     the band of the radius or of `bound` (P,), and the smallest."""
     P = len(fp.yaws)
     out = np.full(P, np.inf)

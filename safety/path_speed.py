@@ -11,18 +11,15 @@ the raw timing, per step and smoothly. OSQP, one structure per layout, updated a
 from __future__ import annotations
 
 import numpy as np
-import osqp
-import scipy.sparse as sp
 
 from safety.linearize import Layout, linearize
 from safety.objective import step_cost_matrix
-from safety.osqp_step import StepSize
+from safety.osqp_structure import TrustRegionQP
 from safety.prepare import Prepared
 from safety.row_packing import binding_rows, certainly_infeasible, pack, row_capacity
 from safety.slack_prices import SOFT_ITER_FACTOR, slack_prices
 
 EXTEND = 30.0  # [m] straight extension beyond the raw path's end
-INF = osqp.constant("OSQP_INFTY")
 HARD_EPS = 1e-4  # OSQP tolerance of the hard re-timing problem
 
 
@@ -47,57 +44,10 @@ def _at(pts: np.ndarray, s_path: np.ndarray, s: np.ndarray) -> tuple[np.ndarray,
     return z, tan / np.linalg.norm(tan, axis=1, keepdims=True)
 
 
-class PathProblem:
-    def __init__(self, layout: Layout, cfg, soft: bool, rows: int | None = None):
-        """`rows`: linearised-row capacity (packed rows, safety.row_packing; default every layout row). A
-        soft problem's slack prices come with each solve (safety.slack_prices, packed with the rows)."""
-        T = layout.horizon
-        self.T, self.soft = T, soft
-        self.m_lin = layout.linear_rows if rows is None else rows
-        m = self.m_lin + T  # + trust region rows
-        ns = self.m_lin if soft else 0
-        self.H = step_cost_matrix(T, cfg)  # the QP backend's objective over arc lengths
-        blocks = [sp.csc_matrix(2 * self.H)] + ([sp.identity(ns) * 1e-2] if soft else [])
-        P = sp.triu(sp.block_diag(blocks, format="csc"), format="csc")
-        Az = sp.csc_matrix((np.ones(m * T), (np.tile(np.arange(m), T), np.repeat(np.arange(T), m))),
-                           shape=(m + ns, T))
-        if soft:
-            eye = sp.identity(ns, format="csc")
-            A = sp.hstack([Az, sp.vstack([eye, sp.csc_matrix((m - ns, ns)), eye], format="csc")], format="csc")
-        else:
-            A = Az
-        A.sort_indices()
-        self.m, self.ns = m, ns
-        self.solver = osqp.OSQP()
-        self.solver.setup(P, np.zeros(T + ns), A, np.full(m + ns, -np.inf), np.full(m + ns, np.inf),
-                          eps_abs=HARD_EPS if not soft else 1e-3, eps_rel=HARD_EPS if not soft else 1e-3,
-                          max_iter=cfg.osqp_max_iter if not soft else int(SOFT_ITER_FACTOR * cfg.osqp_max_iter),
-                          polishing=False, verbose=False, warm_starting=True, eps_prim_inf=1e-4)
-        self._rho = StepSize(self.solver)
-
-    def solve(self, s_raw, A_s, l_s, center, radius, price=None):
-        """`price` (m_lin,): slack price per row, required by the soft problem."""
-        T = self.T
-        q = -2.0 * self.H @ s_raw
-        A_all = np.vstack([A_s, np.eye(T)])
-        r = min(radius, INF)
-        lo = np.concatenate([np.maximum(l_s, -INF), center - r])
-        u = np.concatenate([np.full(self.m_lin, np.inf), center + r])
-        Ax = A_all.T.reshape(-1)
-        if self.soft:
-            if price is None:
-                raise ValueError("the soft problem needs the slack price of every row")
-            q = np.concatenate([q, price])
-            lo = np.concatenate([lo, np.zeros(self.ns)])
-            u = np.concatenate([u, np.full(self.ns, np.inf)])
-            Ax = np.concatenate([Ax, np.ones(2 * self.ns)])
-        self.solver.update(q=q, l=lo, u=u, Ax=Ax)
-        # warm start at the iterate with zero duals and the initial step size (rows are packed anew; no
-        # dependence on earlier scenes)
-        x0 = np.concatenate([center, np.zeros(self.ns)]) if self.soft else center
-        self.solver.warm_start(x=x0, y=np.zeros(self.m + self.ns))
-        self._rho.reset()
-        return self._rho.seen(self.solver.solve(raise_error=False))
+def path_problem(layout: Layout, cfg, soft: bool, rows: int) -> TrustRegionQP:
+    """The OSQP structure of a re-timing round over the T arc lengths (`rows` packed rows), hard or soft."""
+    max_iter = cfg.osqp_max_iter if not soft else int(SOFT_ITER_FACTOR * cfg.osqp_max_iter)
+    return TrustRegionQP(step_cost_matrix(layout.horizon, cfg), rows, soft, HARD_EPS if not soft else 1e-3, max_iter)
 
 
 def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_fn, rounds: int = 3
@@ -131,7 +81,7 @@ def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_
             A_p, l_p, price_p = pack(A_s, l_s, price, keep, cap)
             key = (T, cap, soft)
             if key not in problems:
-                problems[key] = PathProblem(layout, cfg, soft, cap)
+                problems[key] = path_problem(layout, cfg, soft, cap)
             res = problems[key].solve(s_raw, A_p, l_p, s, rad, price_p)
             if res.info.status_val in (1, 2) or (soft and res.info.status_val == 7):
                 break

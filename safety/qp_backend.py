@@ -13,20 +13,18 @@ from __future__ import annotations
 
 import numpy as np
 import osqp
-import scipy.sparse as sp
 
 from safety.backend import SolveOutput
 from safety.kinematic_rows import kinematic_rows
 from safety.linearize import Layout, Rows, linearize
 from safety.linearize_kernels import direction_matrix, separation_matrix
 from safety.objective import cost_matrix, difference_matrix
-from safety.osqp_step import StepSize
+from safety.osqp_structure import TrustRegionQP
 from safety.path_speed import retime_along_path
 from safety.prepare import Prepared
 from safety.row_packing import binding_rows, certainly_infeasible, pack, row_capacity
 from safety.slack_prices import SOFT_ITER_FACTOR, slack_prices
 
-INF = osqp.constant("OSQP_INFTY")  # OSQP reads bounds beyond this as infinite; finite huge ones hurt its scaling
 OK_STATUS = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
 # the soft problem always has a solution; an unfinished one is still a candidate (the verifier decides)
 SOFT_OK = OK_STATUS + (osqp.SolverStatus.OSQP_MAX_ITER_REACHED,)
@@ -57,71 +55,13 @@ def constraint_rows(prep: Prepared, plan: np.ndarray, rows: Rows, layout: Layout
     return A, np.concatenate([l_sep, l_dir, l_kin])
 
 
-class _Problem:
-    """One OSQP structure for a horizon and a row capacity, with (soft) or without (hard) slacks; numbers
-    updated in place. `rows`: linearised-row capacity (default: every row of the layout). A soft problem's
-    slack prices come with each solve (safety.slack_prices, packed with the rows)."""
-
-    def __init__(self, layout: Layout, cfg, soft: bool, rows: int | None = None):
-        T = layout.horizon
-        # rows: linearised (separation, direction cones, kinematics, packed), then 2T trust-region rows
-        self.m_lin = layout.linear_rows if rows is None else rows
-        self.m = self.m_lin + 2 * T
-        self.nz = 2 * T
-        self.soft = soft
-        m, nz = self.m, self.nz
-        self.H = cost_matrix(T, cfg)
-        # slacks on every linearised row, priced per solve; the trust region stays hard
-        self.n_safe = self.m_lin
-        ns = self.n_safe if soft else 0
-        blocks = [sp.csc_matrix(2 * self.H)] + ([sp.identity(ns) * 1e-2] if soft else [])
-        self.P = sp.triu(sp.block_diag(blocks, format="csc"), format="csc")
-        # dense position block with an explicit full pattern (never changes), identity for the slacks
-        rows_z = np.tile(np.arange(m), nz)
-        cols_z = np.repeat(np.arange(nz), m)
-        Az = sp.csc_matrix((np.ones(m * nz), (rows_z, cols_z)), shape=(m + ns, nz))
-        if soft:
-            eye = sp.identity(ns, format="csc")
-            As = sp.vstack([eye, sp.csc_matrix((m - ns, ns)), eye], format="csc")
-            self.A = sp.hstack([Az, As], format="csc")
-        else:
-            self.A = Az
-        self.A.sort_indices()
-        self.solver = osqp.OSQP()
-        self.solver.setup(self.P, np.zeros(nz + ns), self.A, np.full(m + ns, -np.inf), np.full(m + ns, np.inf),
-                          eps_abs=cfg.osqp_eps if not soft else max(cfg.osqp_eps, 1e-3),
-                          eps_rel=cfg.osqp_eps if not soft else max(cfg.osqp_eps, 1e-3),
-                          max_iter=cfg.osqp_max_iter if not soft else int(SOFT_ITER_FACTOR * cfg.osqp_max_iter), eps_prim_inf=1e-4,
-                          polishing=False, verbose=False, warm_starting=True, check_termination=5)
-        self._rho = StepSize(self.solver)
-
-    def solve(self, raw: np.ndarray, A_z: np.ndarray, l_rows: np.ndarray, center: np.ndarray | None = None,
-              radius: float = np.inf, price: np.ndarray | None = None):
-        """One solve; the plan may move at most `radius` [m] per coordinate from `center` (T, 2).
-        `price` (m_lin,): slack price per row, required by the soft problem."""
-        q = -2.0 * self.H @ raw.reshape(-1)
-        A_all = np.vstack([A_z, np.eye(self.nz)])
-        r = min(radius, INF)
-        c = np.zeros(self.nz) if center is None else center.reshape(-1)
-        lo = np.concatenate([np.maximum(l_rows, -INF), c - r])
-        u = np.concatenate([np.full(self.m_lin, np.inf), c + r])
-        Ax = A_all.T.reshape(-1)  # CSC order: column by column
-        if self.soft:
-            ns = self.n_safe
-            if price is None:
-                raise ValueError("the soft problem needs the slack price of every row")
-            q = np.concatenate([q, price])
-            lo = np.concatenate([lo, np.zeros(ns)])
-            u = np.concatenate([u, np.full(ns, np.inf)])
-            Ax = np.concatenate([Ax, np.ones(2 * ns)])
-        self.solver.update(q=q, l=lo, u=u, Ax=Ax)
-        # warm start at the iterate with zero duals and the initial step size: the rows are packed anew
-        # each round (the previous duals belong to other rows, often of another scene), and the result
-        # does not depend on which scenes this structure solved before
-        x0 = np.concatenate([c, np.zeros(self.n_safe)]) if self.soft else c
-        self.solver.warm_start(x=x0, y=np.zeros(self.m + (self.n_safe if self.soft else 0)))
-        self._rho.reset()
-        return self._rho.seen(self.solver.solve(raise_error=False))
+def qp_problem(layout: Layout, cfg, soft: bool, rows: int | None = None) -> TrustRegionQP:
+    """The OSQP structure of a round over the 2T positions: `rows` linearised rows (default every row of
+    the layout: separation, direction cones, kinematics), hard or soft."""
+    eps = cfg.osqp_eps if not soft else max(cfg.osqp_eps, 1e-3)
+    max_iter = cfg.osqp_max_iter if not soft else int(SOFT_ITER_FACTOR * cfg.osqp_max_iter)
+    return TrustRegionQP(cost_matrix(layout.horizon, cfg), layout.linear_rows if rows is None else rows, soft, eps,
+                         max_iter, check_termination=5)
 
 
 class QPBackend:
@@ -129,14 +69,14 @@ class QPBackend:
 
     def __init__(self, cfg):
         self.cfg = cfg
-        self._problems: dict[tuple[Layout, bool], _Problem] = {}
+        self._problems: dict[tuple, TrustRegionQP] = {}
         self._path_problems: dict = {}
         self._prices: dict = {}
 
-    def problem(self, layout: Layout, soft: bool, rows: int | None = None) -> _Problem:
+    def problem(self, layout: Layout, soft: bool, rows: int | None = None) -> TrustRegionQP:
         key = (layout.horizon, rows, soft) if rows is not None else (layout, soft)
         if key not in self._problems:
-            self._problems[key] = _Problem(layout, self.cfg, soft, rows)
+            self._problems[key] = qp_problem(layout, self.cfg, soft, rows)
         return self._problems[key]
 
     def _solve_packed(self, layout: Layout, soft: bool, raw, A_z, l_rows, plan, radius):

@@ -55,15 +55,15 @@ def _bare_osqp_ms(inp, cfg, repeats: int = 20) -> float:
 
     from safety.linearize import linearize
     from safety.prepare import prepare
-    from safety.qp_backend import _Problem, constraint_rows, layout_for
+    from safety.qp_backend import constraint_rows, layout_for, qp_problem
 
     prep = prepare(inp, cfg)
     layout = layout_for(inp.horizon, prep, cfg)
-    prob = _Problem(layout, cfg, soft=False)
+    prob = qp_problem(layout, cfg, soft=False)
     rows = linearize(prep, inp.plan, cfg, layout)
     A_z, l_rows = constraint_rows(prep, inp.plan, rows, layout, cfg)
-    lo = np.concatenate([np.maximum(l_rows, -1e30), np.full(prob.nz, -np.inf)])  # no trust region
-    Ax = np.vstack([A_z, np.eye(prob.nz)]).T.reshape(-1)
+    lo = np.concatenate([np.maximum(l_rows, -1e30), np.full(prob.n, -np.inf)])  # no trust region
+    Ax = np.vstack([A_z, np.eye(prob.n)]).T.reshape(-1)
     times = []
     for _ in range(repeats):
         s = osqp.OSQP()

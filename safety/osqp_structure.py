@@ -1,0 +1,77 @@
+"""One reusable OSQP structure for a trust-region round, hard or soft (the QP rounds and the re-timing).
+
+Variables x (n) with the quadratic objective (x - raw)^T H (x - raw); rows A x >= l over a fixed row
+capacity (dense over the n columns, so the sparsity pattern never changes), then n trust-region rows
+|x - center| <= radius. The soft problem adds a slack s >= 0 to every linearised row (A x + s >= l),
+priced linearly per solve (safety.slack_prices) plus 1e-2 s^2. Set up once, then each solve only
+updates q, l, u and A's values and warm-starts at the centre with zero duals (the rows are packed anew
+each round, so earlier duals belong to other rows, often of another scene).
+
+OSQP adapts its step size rho during a solve and keeps the adapted value for the next solve of the same
+structure, which made a scene's result depend on the scenes solved before it (measured: plans of one scene
+up to 1.1 m apart alone or after others); the initial rho is put back before a solve wherever the previous
+one changed it (`rho_updates` > 0; the reset refactorises the KKT matrix, so it is skipped otherwise).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+INF = osqp.constant("OSQP_INFTY")  # OSQP reads bounds beyond this as infinite; finite huge ones hurt its scaling
+
+
+class TrustRegionQP:
+    def __init__(self, H: np.ndarray, rows: int, soft: bool, eps: float, max_iter: int,
+                 check_termination: int | None = None):
+        """H (n, n) cost matrix; `rows`: linearised-row capacity; OSQP's eps_abs = eps_rel = eps and
+        max_iter; check_termination: OSQP's (None: its default)."""
+        n = H.shape[0]
+        self.H, self.n, self.m_lin, self.soft = H, n, rows, soft
+        self.m = rows + n  # linearised rows, then the trust region
+        self.ns = rows if soft else 0  # slacks on every linearised row; the trust region stays hard
+        m, ns = self.m, self.ns
+        blocks = [sp.csc_matrix(2 * H)] + ([sp.identity(ns) * 1e-2] if soft else [])
+        self.P = sp.triu(sp.block_diag(blocks, format="csc"), format="csc")
+        # the dense position block with an explicit full pattern, identity blocks for the slacks
+        Az = sp.csc_matrix((np.ones(m * n), (np.tile(np.arange(m), n), np.repeat(np.arange(n), m))),
+                           shape=(m + ns, n))
+        if soft:
+            eye = sp.identity(ns, format="csc")
+            self.A = sp.hstack([Az, sp.vstack([eye, sp.csc_matrix((m - ns, ns)), eye], format="csc")], format="csc")
+        else:
+            self.A = Az
+        self.A.sort_indices()
+        extra = {} if check_termination is None else {"check_termination": check_termination}
+        self.solver = osqp.OSQP()
+        self.solver.setup(self.P, np.zeros(n + ns), self.A, np.full(m + ns, -np.inf), np.full(m + ns, np.inf),
+                          eps_abs=eps, eps_rel=eps, max_iter=max_iter, eps_prim_inf=1e-4, polishing=False,
+                          verbose=False, warm_starting=True, **extra)
+        self._rho0 = float(self.solver.settings.rho)
+        self._rho_changed = False
+
+    def solve(self, raw: np.ndarray, A_rows: np.ndarray, l_rows: np.ndarray, center: np.ndarray | None = None,
+              radius: float = np.inf, price: np.ndarray | None = None):
+        """One solve: A_rows (m_lin, n) x >= l_rows, x within `radius` per coordinate of `center` (n values,
+        any shape; default the origin). `price` (m_lin,): the slack price per row, required when soft."""
+        q = -2.0 * self.H @ np.asarray(raw).reshape(-1)
+        r = min(radius, INF)
+        c = np.zeros(self.n) if center is None else np.asarray(center).reshape(-1)
+        lo = np.concatenate([np.maximum(l_rows, -INF), c - r])
+        u = np.concatenate([np.full(self.m_lin, np.inf), c + r])
+        Ax = np.vstack([A_rows, np.eye(self.n)]).T.reshape(-1)  # CSC order: column by column
+        if self.soft:
+            if price is None:
+                raise ValueError("the soft problem needs the slack price of every row")
+            q = np.concatenate([q, price])
+            lo = np.concatenate([lo, np.zeros(self.ns)])
+            u = np.concatenate([u, np.full(self.ns, np.inf)])
+            Ax = np.concatenate([Ax, np.ones(2 * self.ns)])
+        self.solver.update(q=q, l=lo, u=u, Ax=Ax)
+        self.solver.warm_start(x=np.concatenate([c, np.zeros(self.ns)]), y=np.zeros(self.m + self.ns))
+        if self._rho_changed:
+            self.solver.update_settings(rho=self._rho0)
+        res = self.solver.solve(raise_error=False)
+        self._rho_changed = int(getattr(res.info, "rho_updates", 1)) > 0
+        return res
