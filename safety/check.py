@@ -32,7 +32,7 @@ from safety.polyline_distance import (
     make_polylines,
     path_crossings,
 )
-from safety.poses import box_corners, headings, substep_poses, wrap_angle
+from safety.poses import footprints, headings, substep_poses, wrap_angle
 from safety.result import Margins
 from safety.tracks import Tracks, agent_tracks, interpolate
 
@@ -60,25 +60,21 @@ def barrier_bound(h0: np.ndarray, times: np.ndarray, cfg) -> np.ndarray:
     return np.minimum(h0, 0.0) * (1.0 - cfg.barrier_rate) ** np.asarray(times)
 
 
-def _ego_centers(pos: np.ndarray, yaw: np.ndarray, ego) -> np.ndarray:
-    return pos + ego.rear_axle_to_center * np.stack([np.cos(yaw), np.sin(yaw)], -1)
-
-
-def _agents(inp, cfg, tracks: Tracks, pos, yaw, times, failures, short_out) -> tuple[float, float, float, float]:
-    """(margin, t0 margin, collision margin, t0 collision); appends failures and the worst shortfall."""
+def _agents(inp, cfg, tracks: Tracks, fp: _Footprints, times, failures, short_out) -> tuple[float, float, float, float]:
+    """(margin, t0 margin, collision margin, t0 collision) of the footprints `fp` at the sub-step `times`
+    (T, S); appends failures and the worst shortfall."""
     if len(tracks) == 0:
         return math.inf, math.inf, math.inf, math.inf
     ego = inp.ego
-    S = pos.shape[1]
-    P = pos.shape[0] * S
-    e_pos, e_yaw = pos.reshape(P, 2), yaw.reshape(P)
-    e_ctr = _ego_centers(e_pos, e_yaw, ego)
+    S = times.shape[1]
+    P = times.size
+    e_ctr, e_yaw = fp.centers, fp.yaws
     key = _tracks_key(tracks)
     a_pos, a_yaw = _cached(inp, ("interpolated", key, S), lambda: _read_only(*interpolate(tracks, S)))
     A = len(tracks)
     a_pos, a_yaw = a_pos.reshape(A, P, 2), a_yaw.reshape(A, P)
     tau = times.reshape(P)
-    c0 = _ego_centers(np.zeros((1, 2)), np.zeros(1), ego)
+    c0 = _t0_footprint(inp).centers  # the footprint centre at t0 (rear axle at the origin, heading 0)
     # real footprint: never touches after t0
     real = (ego.length, ego.width)
     coll0 = _cached(inp, ("coll0", key), lambda: min_clearance(
@@ -113,12 +109,9 @@ class _Footprints:
     """The ego footprint at P poses: centres, headings, joint bounding box; shapely polygons on demand."""
 
     def __init__(self, pos: np.ndarray, yaw: np.ndarray, ego):
-        self.centers, self.yaws = _ego_centers(pos, yaw, ego), yaw
+        self.yaws = yaw
         self.half = (0.5 * ego.length, 0.5 * ego.width)
-        corners = box_corners(self.centers, yaw, ego.length, ego.width)
-        flat = corners.reshape(-1, 2)
-        self.corners = corners
-        self.bbox = np.concatenate([flat.min(0), flat.max(0)])
+        self.centers, self.corners, self.bbox = footprints(pos, yaw, ego.rear_axle_to_center, ego.length, ego.width)
 
     def polygons(self, idx) -> np.ndarray:
         """Shapely polygons of the poses `idx` (only the verdicts that shapely confirms need them)."""
@@ -169,16 +162,26 @@ def _class_points(inp, label: int, cfg) -> list[np.ndarray]:
             if lab == label and s >= cfg.map_score_threshold]
 
 
+def _polyline_geometry(poly: Polylines, i: int):
+    """Shapely geometry of polyline `i` from its segments, i.e. from the points `make_polylines` kept (the
+    same as `_line` of its points): a line, or a point where a lone point is all it has."""
+    f = int(poly.first[i])
+    e = int(poly.first[i + 1]) if i + 1 < len(poly) else len(poly.a)
+    if e - f == 1 and (poly.a[f] == poly.b[f]).all():
+        return shapely.Point(poly.a[f])
+    return shapely.linestrings(np.vstack([poly.a[f:e], poly.b[e - 1:e]]))
+
+
 def _map_lines(inp, label: int, cfg, idx) -> np.ndarray:
     """Shapely lines (object array) of the scene's polylines `idx` of a class, each built once per scene and
     only when shapely has something to confirm on it."""
     built = _cached(inp, ("lines", label, cfg.map_score_threshold), dict)
-    points = None
+    poly = None
     out = np.empty(len(idx), dtype=object)
     for k, i in enumerate(np.asarray(idx).tolist()):
         if i not in built:
-            points = _class_points(inp, label, cfg) if points is None else points
-            built[i] = _line(points[i])
+            poly = _polylines(inp, label, cfg) if poly is None else poly
+            built[i] = _polyline_geometry(poly, i)
         out[k] = built[i]
     return out
 
@@ -318,10 +321,10 @@ def verify(inp: FilterInput, plan: np.ndarray, cfg, tracks: Tracks | None = None
     P = pos.shape[0] * pos.shape[1]
     tau = times.reshape(P)
     tracks = agent_tracks(inp, cfg) if tracks is None else tracks
+    fp = _Footprints(pos.reshape(P, 2), yaws.reshape(P), inp.ego)
     agent_f: list[str] = []
     agent_s: list[float] = []
-    am, am0, cm, cm0 = _agents(inp, cfg, tracks, pos, yaws, times, agent_f, agent_s)
-    fp = _Footprints(pos.reshape(P, 2), yaws.reshape(P), inp.ego)
+    am, am0, cm, cm0 = _agents(inp, cfg, tracks, fp, times, agent_f, agent_s)
     bbox0 = _t0_footprint(inp).bbox
     fp.bbox = np.concatenate([np.minimum(fp.bbox[:2], bbox0[:2]), np.maximum(fp.bbox[2:], bbox0[2:])])
     path = np.vstack([np.zeros((1, 2)), plan])

@@ -57,31 +57,82 @@ def drop_repeats(points: np.ndarray) -> np.ndarray:
     return p[np.concatenate([[True], np.linalg.norm(np.diff(p, axis=0), axis=1) > DEGENERATE])]
 
 
+@njit(cache=True)
+def _segments_kernel(pts, count, tol):  # pragma: no cover (compiled)
+    """Consecutive points closer than `tol` to the point before them dropped (per polyline), a lone point
+    doubled into one zero-length segment; the segments, their polyline, arc-length start and each polyline's
+    first segment and bounds. numpy's arithmetic: lengths sqrt(dx^2 + dy^2), arc lengths a running sum."""
+    L = count.shape[0]
+    N = pts.shape[0]
+    keep = np.zeros(N, np.bool_)
+    kept = np.zeros(L, np.int64)
+    k0 = 0
+    for i in range(L):
+        for k in range(k0, k0 + count[i]):
+            if k == k0:
+                keep[k] = True
+            else:
+                dx, dy = pts[k, 0] - pts[k - 1, 0], pts[k, 1] - pts[k - 1, 1]
+                keep[k] = np.sqrt(dx * dx + dy * dy) > tol
+            kept[i] += keep[k]
+        k0 += count[i]
+    S = 0
+    for i in range(L):
+        S += max(kept[i] - 1, 1)
+    a = np.empty((S, 2))
+    b = np.empty((S, 2))
+    line = np.empty(S, np.int64)
+    first = np.empty(L, np.int64)
+    seg = np.empty(S)
+    bounds = np.empty((L, 4))
+    j, k0 = 0, 0
+    for i in range(L):
+        first[i] = j
+        px, py = 0.0, 0.0
+        n = 0
+        for k in range(k0, k0 + count[i]):
+            if not keep[k]:
+                continue
+            x, y = pts[k, 0], pts[k, 1]
+            if n == 0:
+                bounds[i, 0], bounds[i, 1], bounds[i, 2], bounds[i, 3] = x, y, x, y
+            else:
+                bounds[i, 0], bounds[i, 1] = min(bounds[i, 0], x), min(bounds[i, 1], y)
+                bounds[i, 2], bounds[i, 3] = max(bounds[i, 2], x), max(bounds[i, 3], y)
+                a[j, 0], a[j, 1], b[j, 0], b[j, 1], line[j] = px, py, x, y, i
+                j += 1
+            px, py = x, y
+            n += 1
+        if n == 1:  # a lone point: one zero-length segment
+            a[j, 0], a[j, 1], b[j, 0], b[j, 1], line[j] = px, py, px, py, i
+            j += 1
+        k0 += count[i]
+    end = np.empty(S)
+    total = 0.0
+    for j in range(S):
+        dx, dy = b[j, 0] - a[j, 0], b[j, 1] - a[j, 1]
+        seg[j] = np.sqrt(dx * dx + dy * dy)
+        total += seg[j]
+        end[j] = total
+    s0 = np.empty(S)
+    for j in range(S):
+        f = first[line[j]]
+        s0[j] = end[j] - seg[j] - (end[f] - seg[f])
+    return a, b, line, first, s0, seg, bounds
+
+
 def make_polylines(points: list[np.ndarray]) -> Polylines:
-    """From a list of (N_i, 2) point arrays (N_i >= 1), repeated consecutive points dropped; vectorised
-    over all polylines at once."""
+    """From a list of (N_i, 2) point arrays (N_i >= 1), repeated consecutive points dropped; one compiled
+    pass over all polylines."""
     L = len(points)
     if L == 0:
         z = np.zeros((0, 2))
         return Polylines(z, z, np.zeros(0, int), np.zeros(0, int), np.zeros(0), np.zeros(0), np.zeros((0, 4)))
     arrs = [np.asarray(p, np.float64).reshape(-1, 2) for p in points]
-    pts = np.concatenate(arrs)
-    lid = np.repeat(np.arange(L), [len(p) for p in arrs])
-    step = np.sqrt((np.diff(pts, axis=0) ** 2).sum(1))
-    keep = np.concatenate([[True], (step > DEGENERATE) | (lid[1:] != lid[:-1])])  # repeats within a line
-    pts, lid = pts[keep], lid[keep]
-    lone = np.bincount(lid, minlength=L) == 1  # a lone point: one zero-length segment
-    if lone.any():
-        at = np.searchsorted(lid, np.nonzero(lone)[0])
-        pts, lid = np.insert(pts, at, pts[at], axis=0), np.insert(lid, at, lid[at])
-    same = lid[1:] == lid[:-1]
-    a, b, line = pts[:-1][same], pts[1:][same], lid[:-1][same]
-    first = np.searchsorted(line, np.arange(L))
-    seg = np.sqrt(((b - a) ** 2).sum(1))
-    end = np.cumsum(seg)
-    s0 = end - seg - (end[first] - seg[first])[line]
-    first_pt = np.searchsorted(lid, np.arange(L))
-    bounds = np.hstack([np.minimum.reduceat(pts, first_pt, axis=0), np.maximum.reduceat(pts, first_pt, axis=0)])
+    count = np.array([len(p) for p in arrs], np.int64)
+    if (count == 0).any():
+        raise ValueError(f"polyline {int(np.argmin(count))} has no points")
+    a, b, line, first, s0, seg, bounds = _segments_kernel(np.concatenate(arrs), count, DEGENERATE)
     return Polylines(a, b, line, first, s0, np.add.reduceat(seg, first), bounds)
 
 

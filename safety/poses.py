@@ -9,6 +9,7 @@ is |p_t - p_{t-1}| / dt. Between waypoints the rear axle moves on the segment wi
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 STATIONARY = 0.05  # [m] per step: shorter segments keep the previous heading
 
@@ -67,3 +68,33 @@ def box_corners(center: np.ndarray, yaw: np.ndarray, length: np.ndarray | float,
     hl, hw = np.asarray(length) / 2.0, np.asarray(width) / 2.0
     lx, ly = np.stack([hl, -hl, -hl, hl], -1), np.stack([hw, hw, -hw, -hw], -1)  # (..., 4) in the box's axes
     return np.stack([c * lx - s * ly, s * lx + c * ly], -1) + center[..., None, :]
+
+
+@njit(cache=True)
+def _footprint_kernel(pos, cos, sin, r, hl, hw):  # pragma: no cover (compiled)
+    P = pos.shape[0]
+    centers = np.empty((P, 2))
+    corners = np.empty((P, 4, 2))
+    bbox = np.array([np.inf, np.inf, -np.inf, -np.inf])
+    lx = (hl, -hl, -hl, hl)
+    ly = (hw, hw, -hw, -hw)
+    for p in range(P):
+        c, s = cos[p], sin[p]
+        cx, cy = pos[p, 0] + r * c, pos[p, 1] + r * s
+        centers[p, 0], centers[p, 1] = cx, cy
+        for k in range(4):
+            x, y = c * lx[k] - s * ly[k] + cx, s * lx[k] + c * ly[k] + cy
+            corners[p, k, 0], corners[p, k, 1] = x, y
+            bbox[0], bbox[1] = min(bbox[0], x), min(bbox[1], y)
+            bbox[2], bbox[3] = max(bbox[2], x), max(bbox[3], y)
+    return centers, corners, bbox
+
+
+def footprints(pos: np.ndarray, yaw: np.ndarray, rear_axle_to_center: float, length: float, width: float
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ego footprint at P rear-axle poses pos (P, 2) [m], yaw (P,) [rad]: box centres (P, 2), corners
+    (P, 4, 2) as `box_corners`, and their joint bounding box (xmin, ymin, xmax, ymax) [m]; one compiled pass
+    (the same arithmetic as `box_corners`)."""
+    yaw = np.asarray(yaw, np.float64)
+    return _footprint_kernel(np.ascontiguousarray(pos, np.float64), np.cos(yaw), np.sin(yaw),
+                             float(rear_axle_to_center), np.asarray(length) / 2.0, np.asarray(width) / 2.0)

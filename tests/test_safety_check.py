@@ -113,3 +113,21 @@ def test_repeated_polyline_points_do_not_turn_margins_nan():
     assert doubled.margins.boundary == pytest.approx(clean.margins.boundary, abs=1e-9)
     stopped = verify(scene(np.zeros((6, 2)), 0.0, [], [(BOUNDARY, line)]), np.zeros((6, 2)), CFG)
     assert stopped.ok and math.isfinite(stopped.margins.boundary)
+
+
+def test_the_compiled_footprints_are_box_corners_at_the_centres():
+    """safety.poses.footprints (the verifier's footprints, compiled) is box_corners at the box centres
+    rear_axle_to_center ahead of the rear axle, bit for bit, with the corners' joint bounding box."""
+    from safety.poses import box_corners, footprints
+
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        P = int(rng.integers(1, 30))
+        pos, yaw = rng.normal(0.0, 20.0, (P, 2)), rng.uniform(-4.0, 4.0, P)
+        r, length, width = rng.uniform(0.5, 2.0), rng.uniform(3.0, 12.0), rng.uniform(1.5, 6.0)
+        centers, corners, bbox = footprints(pos, yaw, r, length, width)
+        ref_c = pos + r * np.stack([np.cos(yaw), np.sin(yaw)], -1)
+        ref = box_corners(ref_c, yaw, length, width)
+        assert np.array_equal(centers, ref_c) and np.array_equal(corners, ref)
+        flat = ref.reshape(-1, 2)
+        assert np.array_equal(bbox, np.concatenate([flat.min(0), flat.max(0)]))

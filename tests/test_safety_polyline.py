@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import shapely
 
-from safety.check import _line
+from safety.check import _line, _polyline_geometry
 from safety.polyline_distance import box_polyline_distance, local_direction, make_polylines, path_crossings
 from safety.poses import box_corners
 
@@ -50,6 +51,35 @@ def test_make_polylines_keeps_each_line_its_segments_arc_lengths_and_bounds():
             np.testing.assert_allclose(poly.s0[mine], np.concatenate([[0.0], np.cumsum(seg)[:-1]]), atol=1e-12)
             assert abs(poly.length[i] - seg.sum()) < 1e-12
             np.testing.assert_allclose(poly.bounds[i], np.concatenate([q.min(0), q.max(0)]))
+
+
+def test_the_shapely_geometry_from_the_segments_is_the_one_from_the_points():
+    """The verifier builds a polyline's shapely line from the segments make_polylines kept; it must be the
+    very geometry `_line` builds from the raw points (repeats, near-repeats below 1e-9 m, lone points)."""
+    rng = np.random.default_rng(3)
+    lone = 0
+    for _ in range(300):
+        lines = []
+        for _ in range(int(rng.integers(1, 5))):
+            p = rng.normal(0.0, 5.0, (int(rng.integers(1, 9)), 2))
+            for k in range(1, len(p)):
+                u = rng.random()
+                if u < 0.25:
+                    p[k] = p[k - 1]
+                elif u < 0.35:
+                    p[k] = p[k - 1] + rng.normal(0.0, 1e-10, 2)
+            lines.append(p)
+        poly = make_polylines(lines)
+        for i, p in enumerate(lines):
+            mine, ref = _polyline_geometry(poly, i), _line(p)
+            lone += ref.geom_type == "Point"
+            assert shapely.to_wkb(mine) == shapely.to_wkb(ref)
+    assert lone > 20  # the lone-point case was exercised
+
+
+def test_make_polylines_names_an_empty_polyline():
+    with pytest.raises(ValueError, match="polyline 1 has no points"):
+        make_polylines([np.zeros((2, 2)), np.zeros((0, 2))])
 
 
 def test_box_polyline_distance_nearest_point_and_direction_are_shapelys():
