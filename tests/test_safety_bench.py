@@ -20,6 +20,7 @@ def test_bench_filter_tiny(tmp_path, capsys):
     assert [(c["agents"], c["map"], c["backend"]) for c in report["cases"]] == [(0, 4, "qp"), (4, 4, "qp")]
     for c in report["cases"]:
         assert c["plans"] == 3 and sum(c["status"].values()) == 3 and c["median_ms"] > 0
+        assert set(c["median_ms_by_status"]) == set(c["status"]) and all(v > 0 for v in c["median_ms_by_status"].values())
     assert len(report["sweep"]["qp (random scenes)"]) == 7
     assert (out / "threshold_sweep.png").stat().st_size > 1000
     assert "threshold sweep" in capsys.readouterr().out

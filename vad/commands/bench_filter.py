@@ -100,6 +100,10 @@ def _summary(results, l2=None, cpu=None) -> dict:
     out = {"plans": len(results), "median_ms": _percentile(ms, 50), "p99_ms": _percentile(ms, 99),
            "median_ms_intervened": _percentile(inter, 50), "p99_ms_intervened": _percentile(inter, 99),
            "status": dict(status),
+           # where the time goes: a plan that passes costs one verification, a solved one the SQP rounds,
+           # a relaxed / fallback one the minimum-violation rounds, the re-timing and every candidate's check
+           "median_ms_by_status": {k: _percentile([r.solve_ms for r in results if r.status.value == k], 50)
+                                   for k in sorted(status)},
            "feasible_rate": (status["unchanged"] + status["solved"]) / max(len(results), 1),
            "solved_rate_intervened": status["solved"] / max(len(inter), 1),
            "iterations_median": float(np.median([r.iterations for r in results if r.iterations] or [0]))}
@@ -235,7 +239,7 @@ def run(args: argparse.Namespace) -> int:
     report: dict = {"config": dataclasses.asdict(base), "cases": []}
     print(f"{'agents':>6} {'map':>4} {'backend':>7} {'med ms':>7} {'p99 ms':>7} {'med* ms':>8} {'p99* ms':>8} "
           f"{'cpu ms':>6} {'cpu* ms':>7} {'feas':>5} {'solved*':>7} {'iters':>5} {'osqp ms':>7} {'ratio':>6}  status"
-          "   (* = plans the filter had to solve; ms = wall, cpu = process CPU time)")
+          "   (* = plans the filter had to solve; ms = wall, cpu = process CPU time; status: count@median ms)")
     for na in agent_counts:
         for nm in map_counts:
             rng = np.random.default_rng(args.seed + 1000 * na + nm)
@@ -253,7 +257,7 @@ def run(args: argparse.Namespace) -> int:
                 s.update(agents=na, map=nm, backend=b, build_ms=build, bare_osqp_ms=bare,
                          ratio_to_bare_osqp=s["median_ms_intervened"] / bare if bare == bare else float("nan"))
                 report["cases"].append(s)
-                st = " ".join(f"{k[:3]}={v}" for k, v in sorted(s["status"].items()))
+                st = " ".join(f"{k[:3]}={v}@{s['median_ms_by_status'][k]:.3g}ms" for k, v in sorted(s["status"].items()))
                 print(f"{na:>6} {nm:>4} {b:>7} {s['median_ms']:7.2f} {s['p99_ms']:7.2f} "
                       f"{s['median_ms_intervened']:8.2f} {s['p99_ms_intervened']:8.2f} {s['median_cpu_ms']:6.1f} "
                       f"{s['median_cpu_ms_intervened']:7.1f} {s['feasible_rate']:5.2f} "
@@ -285,7 +289,8 @@ def run(args: argparse.Namespace) -> int:
             report["real"][b] = s
             print(f"  {b}: status {s['status']}, L2 to expert {s['l2_to_expert_m']:.3f} m "
                   f"(intervened plans {s['l2_to_expert_intervened_m']:.3f} m), median {s['median_ms']:.2f} ms, "
-                  f"p99 {s['p99_ms']:.2f} ms (CPU median {s['median_cpu_ms']:.2f} ms)")
+                  f"p99 {s['p99_ms']:.2f} ms (CPU median {s['median_cpu_ms']:.2f} ms); median ms by status "
+                  + ", ".join(f"{k} {v:.3g}" for k, v in s["median_ms_by_status"].items()))
     if not args.no_sweep:
         expert = real_inputs is not None
         if expert:
