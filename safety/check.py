@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from safety.collision import min_clearance, trajectory_collisions
+from safety.collision import CONFIRM_BAND, min_clearance, trajectory_collisions
 from safety.input import BOUNDARY, DIVIDER, FilterInput
 from safety.kinematics import kinematic_violations
 from safety.polyline_distance import (
@@ -39,6 +39,9 @@ from safety.tracks import Tracks, agent_tracks, interpolate
 __all__ = ["Verification", "verify", "trajectory_collisions", "barrier_bound"]
 
 MAP_CONFIRM_BAND = 1e-6  # [m] / [rad] map values this close to a decision are recomputed by shapely
+# t0 clearances bound the plan's only where they are short (the barrier rule): the reference libraries
+# confirm a t0 minimum only at or below its band of zero; above it the compiled value (equal to 1e-9 m)
+T0_CONFIRM = CONFIRM_BAND
 CHORD = 0.05  # [m] a divider's local direction: the chord from this far before to this far after a point
 
 
@@ -78,7 +81,7 @@ def _agents(inp, cfg, tracks: Tracks, fp: _Footprints, times, failures, short_ou
     # real footprint: never touches after t0
     real = (ego.length, ego.width)
     coll0 = _cached(inp, ("coll0", key), lambda: min_clearance(
-        c0, np.zeros(1), real, tracks.centers[:, :1], tracks.yaws[:, :1], tracks.sizes, 0.0)[1])
+        c0, np.zeros(1), real, tracks.centers[:, :1], tracks.yaws[:, :1], tracks.sizes, 0.0, T0_CONFIRM)[1])
     vals, coll = min_clearance(e_ctr, e_yaw, real, a_pos, a_yaw, tracks.sizes, cfg.tolerance)
     if coll < -cfg.tolerance:
         failures.append(f"collision: real footprint overlaps an agent by {-coll:.3f} m")
@@ -93,7 +96,7 @@ def _agents(inp, cfg, tracks: Tracks, fp: _Footprints, times, failures, short_ou
     else:
         size = (ego.length + 2 * cfg.agent_front_margin, ego.width + 2 * cfg.agent_side_margin)
         h0 = _cached(inp, ("h0", key, size), lambda: min_clearance(
-            c0, np.zeros(1), size, tracks.centers[:, :1], tracks.yaws[:, :1], tracks.sizes, np.inf)[0][:, 0])
+            c0, np.zeros(1), size, tracks.centers[:, :1], tracks.yaws[:, :1], tracks.sizes, np.inf, T0_CONFIRM)[0][:, 0])
         bound = barrier_bound(h0[:, None], tau[None], cfg)
         h, margin = min_clearance(e_ctr, e_yaw, size, a_pos, a_yaw, tracks.sizes, bound + cfg.tolerance)
     short = h < bound - cfg.tolerance
@@ -201,14 +204,12 @@ def _near(bounds: np.ndarray, bbox: np.ndarray, dist: float) -> np.ndarray:
 
 def _t0_boundary(inp, cfg) -> np.ndarray:
     """(B,) t0 footprint distance minus the margin for every boundary of the scene; shapely's wherever it
-    is short (it sets the barrier bound) and at the minimum (the reported t0 margin)."""
+    is short or within the band of it (it sets the barrier bound there)."""
     poly = _polylines(inp, BOUNDARY, cfg)
     fp = _t0_footprint(inp)
     h0 = box_polyline_distance(poly, fp.centers, fp.yaws, *fp.half)[0][:, 0] - cfg.boundary_margin
-    if len(h0):
-        redo = h0 <= MAP_CONFIRM_BAND
-        redo[int(np.argmin(h0))] = True
-        idx = np.nonzero(redo)[0]
+    idx = np.nonzero(h0 <= MAP_CONFIRM_BAND)[0]
+    if len(idx):
         h0[idx] = shapely.distance(_map_lines(inp, BOUNDARY, cfg, idx), fp.polygons(0)) - cfg.boundary_margin
     return h0
 
@@ -254,12 +255,13 @@ def _shapely_heading_error(lines: np.ndarray, polys: np.ndarray, yaws: np.ndarra
     return np.minimum(err, np.pi - err)
 
 
-def _heading_margin(inp, cfg, fp: _Footprints, keep: np.ndarray, bound: np.ndarray) -> np.ndarray:
+def _heading_margin(inp, cfg, fp: _Footprints, keep: np.ndarray, bound: np.ndarray,
+                    confirm_min_below: float = np.inf) -> np.ndarray:
     """(P,) allowed minus actual heading error against the dividers `keep` (L,) within the radius (inf where
     none), at the divider's point nearest to the footprint; where the footprint meets the divider, at the
     point where the divider's first meeting segment enters it (any shared point would be nearest).
     Compiled geometry for the bulk; shapely recomputes every pair of a footprint apart from its divider that lies within
-    the band of the radius or of `bound` (P,), and the smallest."""
+    the band of the radius or of `bound` (P,), and the smallest where it is at or below `confirm_min_below`."""
     P = len(fp.yaws)
     out = np.full(P, np.inf)
     poly = _polylines(inp, DIVIDER, cfg)
@@ -275,7 +277,7 @@ def _heading_margin(inp, cfg, fp: _Footprints, keep: np.ndarray, bound: np.ndarr
     np.minimum.at(per_pose, pi[inside], margin[inside])
     confirm = ((np.abs(d[li, pi] - cfg.divider_radius) <= MAP_CONFIRM_BAND)
                | (np.abs(margin - (bound[pi] - cfg.tolerance)) <= MAP_CONFIRM_BAND))
-    if np.isfinite(per_pose).any():
+    if np.isfinite(per_pose).any() and per_pose.min() <= confirm_min_below:
         worst = int(np.argmin(per_pose))
         confirm |= (pi == worst) & inside & (margin == per_pose[worst])
     confirm &= d[li, pi] > MAP_CONFIRM_BAND  # where they meet, the point where the divider enters is the definition
@@ -296,8 +298,8 @@ def _direction(inp, cfg, fp: _Footprints, times, failures, short_out) -> tuple[f
     # plan-independent: every divider within the radius of the t0 footprint is among the near ones (the
     # joint bbox holds the t0 footprint's), so the t0 margin over all dividers is the same
     h0 = _cached(inp, ("direction_h0", cfg.map_score_threshold, cfg.divider_radius, cfg.max_heading_error),
-                 lambda: float(_heading_margin(inp, cfg, _t0_footprint(inp),
-                                               np.ones(len(poly), bool), np.full(1, np.inf))[0]))
+                 lambda: float(_heading_margin(inp, cfg, _t0_footprint(inp), np.ones(len(poly), bool),
+                                               np.full(1, np.inf), MAP_CONFIRM_BAND)[0]))
     bound = np.broadcast_to(barrier_bound(h0, times, cfg), times.shape)
     m = _heading_margin(inp, cfg, fp, near, bound)
     short = m < bound - cfg.tolerance

@@ -80,13 +80,15 @@ def pair_clearance(ego_centers: np.ndarray, ego_yaws: np.ndarray, ego_size: tupl
 
 
 def min_clearance(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes,
-                  bound: np.ndarray | float) -> tuple[np.ndarray, float]:
-    """Values (A, P), fcl's near `bound`, plus the overall minimum (fcl's)."""
+                  bound: np.ndarray | float, confirm_min_below: float = np.inf) -> tuple[np.ndarray, float]:
+    """Values (A, P), fcl's near `bound`, plus the overall minimum: fcl's wherever it is at or below
+    `confirm_min_below` (default always; above it, the exact rectangle distance, equal to fcl's to 1e-9 m)."""
     values = pair_clearance(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes, bound)
     if values.size == 0:
         return values, np.inf
     a, p = np.unravel_index(int(np.argmin(values)), values.shape)
-    _fcl_pairs([(a, p)], ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes, values)
+    if values[a, p] <= confirm_min_below:
+        _fcl_pairs([(a, p)], ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes, values)
     return values, float(values.min())
 
 

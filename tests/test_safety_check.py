@@ -131,3 +131,55 @@ def test_the_compiled_footprints_are_box_corners_at_the_centres():
         assert np.array_equal(centers, ref_c) and np.array_equal(corners, ref)
         flat = ref.reshape(-1, 2)
         assert np.array_equal(bbox, np.concatenate([flat.min(0), flat.max(0)]))
+
+
+def test_t0_margins_are_the_reference_libraries_values():
+    """The t0 clearances (compiled; fcl / shapely confirm only those that can set a barrier bound) equal
+    python-fcl's and shapely's own t0 distances, short ones and clear ones alike."""
+    import dataclasses
+
+    import fcl
+    import shapely
+
+    from safety.random_scene import random_scene
+    from safety.tracks import agent_tracks
+
+    def fcl_distance(a_box, b_box):
+        objs = []
+        for x, y, length, width, yaw in (a_box, b_box):
+            o = fcl.CollisionObject(fcl.Box(length, width, 100.0))
+            o.setQuatRotation(np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]))
+            o.setTranslation(np.array([x, y, 0.0]))
+            objs.append(o)
+        res = fcl.CollisionResult()
+        if fcl.collide(*objs, fcl.CollisionRequest(num_max_contacts=8, enable_contact=True), res):
+            return -max(c.penetration_depth for c in res.contacts)
+        return fcl.distance(*objs, fcl.DistanceRequest(), fcl.DistanceResult())
+
+    rng = np.random.default_rng(9)
+    short = 0
+    for i in range(40):
+        inp = random_scene(rng, 6, 9)
+        if i % 2:  # an agent and a boundary close to the ego at t0 (a queue, a kerb)
+            boxes = np.asarray(inp.agent_boxes).copy()
+            boxes[0, :2] = rng.uniform([6.0, -1.0], [9.0, 1.0])
+            pts = list(inp.map_points)
+            pts[0] = np.stack([np.linspace(-20.0, 60.0, 20), np.full(20, -rng.uniform(1.2, 2.2))], 1)
+            inp = dataclasses.replace(inp, agent_boxes=boxes, map_points=tuple(pts),
+                                      agent_scores=np.maximum(inp.agent_scores, 0.6),
+                                      map_scores=np.maximum(inp.map_scores, 0.6))
+        v = verify(inp, inp.plan, CFG)
+        e, tr = inp.ego, agent_tracks(inp, CFG)
+        ego = (e.rear_axle_to_center, 0.0, e.length + 2 * CFG.agent_front_margin,
+               e.width + 2 * CFG.agent_side_margin, 0.0)
+        agent = min((fcl_distance(ego, (*tr.centers[a, 0], *tr.sizes[a], tr.yaws[a, 0])) for a in range(len(tr))),
+                    default=math.inf)
+        footprint = shapely.box(e.rear_axle_to_center - e.length / 2, -e.width / 2,
+                                e.rear_axle_to_center + e.length / 2, e.width / 2)
+        lines = [shapely.LineString(p) for p, lab, s in zip(inp.map_points, inp.map_labels, inp.map_scores, strict=True)
+                 if lab == BOUNDARY and s >= CFG.map_score_threshold]
+        boundary = min((footprint.distance(g) for g in lines), default=math.inf) - CFG.boundary_margin
+        assert v.t0.agent == pytest.approx(agent, abs=1e-9)
+        assert v.t0.boundary == pytest.approx(boundary, abs=1e-9)
+        short += v.t0.agent < 0 or v.t0.boundary < 0
+    assert short >= 10  # the short case (where the reference libraries decide) is exercised
