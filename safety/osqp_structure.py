@@ -7,10 +7,19 @@ priced linearly per solve (safety.slack_prices) plus 1e-2 s^2. Set up once, then
 updates q, l, u and A's values and warm-starts at the centre with zero duals (the rows are packed anew
 each round, so earlier duals belong to other rows, often of another scene).
 
-OSQP adapts its step size rho during a solve and keeps the adapted value for the next solve of the same
-structure, which made a scene's result depend on the scenes solved before it (measured: plans of one scene
-up to 1.1 m apart alone or after others); the initial rho is put back before a solve wherever the previous
-one changed it (`rho_updates` > 0; the reset refactorises the KKT matrix, so it is skipped otherwise).
+A solve depends on nothing but its own numbers (a plan is the same alone, after other plans, or on another
+worker process), bit for bit. Two pieces of OSQP state carried over otherwise:
+- the step size rho: OSQP adapts it during a solve and keeps the adapted value for the next solve of the
+  structure (measured: plans of one scene up to 1.1 m apart alone or after others); the initial rho is put
+  back before a solve wherever the previous one changed it (`rho_updates` > 0; the reset refactorises the
+  KKT matrix, so it is skipped otherwise);
+- the data scaling: a matrix update unscales the stored data with the previous scaling, recomputes the
+  scaling (Ruiz equilibration, and the cost scale from P and q) and scales again, so the numbers OSQP
+  solved with differed in their last bits with the previous solve's data; its iterations grew that to
+  ~1e-5 m in the plans, and the NLP's warm start into other IPOPT outcomes (3 of 100 random plans changed
+  status with the order they were filtered in). Each solve first loads its own matrices with a zero cost,
+  which fixes the scaling from exact numbers (the previous solve's are all replaced), then its cost and
+  bounds with the same matrices: one more matrix update (a KKT refactorisation, 60-140 us a solve).
 """
 
 from __future__ import annotations
@@ -49,6 +58,7 @@ class TrustRegionQP:
                           eps_abs=eps, eps_rel=eps, max_iter=max_iter, eps_prim_inf=1e-4, polishing=False,
                           verbose=False, warm_starting=True, **extra)
         self._rho0 = float(self.solver.settings.rho)
+        self._zero_q, self._Px = np.zeros(n + ns), self.P.data.copy()  # see the data scaling above
         self._rho_changed = False
 
     def solve(self, raw: np.ndarray, A_rows: np.ndarray, l_rows: np.ndarray, center: np.ndarray | None = None,
@@ -68,6 +78,7 @@ class TrustRegionQP:
             lo = np.concatenate([lo, np.zeros(self.ns)])
             u = np.concatenate([u, np.full(self.ns, np.inf)])
             Ax = np.concatenate([Ax, np.ones(2 * self.ns)])
+        self.solver.update(q=self._zero_q, Ax=Ax, Px=self._Px)  # the scaling from exact numbers only
         self.solver.update(q=q, l=lo, u=u, Ax=Ax)
         self.solver.warm_start(x=np.concatenate([c, np.zeros(self.ns)]), y=np.zeros(self.m + self.ns))
         if self._rho_changed:

@@ -179,16 +179,22 @@ def test_a_failing_backend_ends_in_fallback_not_an_exception():
     honest(f, inp, r)
 
 
-def test_a_plan_does_not_depend_on_the_plans_filtered_before_it():
-    # the solver structures are reused across scenes; OSQP's adapted step size must not carry over
+@pytest.mark.parametrize("backend", ["qp", "nlp"])
+def test_a_plan_does_not_depend_on_the_plans_filtered_before_it(backend):
+    """Bit for bit: the solver structures are reused across scenes, but neither OSQP's adapted step size
+    nor its data scaling carries over (safety.osqp_structure); the NLP starts from the QP's plan."""
     from safety.random_scene import random_scene
 
     rng = np.random.default_rng(7)
-    scenes = [random_scene(rng, int(rng.choice([4, 8, 32])), 20, token=str(i), near_fraction=0.5) for i in range(12)]
-    batch = SafetyFilter(FilterConfig()).filter_batch(scenes)
+    n = 12 if backend == "qp" else 6
+    scenes = [random_scene(rng, int(rng.choice([4, 8, 32])), 20, token=str(i), near_fraction=0.5) for i in range(n)]
+    batch = SafetyFilter(FilterConfig(backend=backend)).filter_batch(scenes)
     changed = [r for r in batch if r.status in (FilterStatus.SOLVED, FilterStatus.RELAXED)]
-    assert len(changed) >= 4  # the comparison covers plans the solver produced
-    for x, r in zip(scenes, batch, strict=True):
-        alone = SafetyFilter(FilterConfig()).filter(x)
-        assert alone.status == r.status
-        assert np.abs(alone.trajectory - r.trajectory).max() <= 1e-6
+    assert len(changed) >= n // 3  # the comparison covers plans the solver produced
+    backwards = SafetyFilter(FilterConfig(backend=backend)).filter_batch(scenes[::-1])[::-1]
+    for x, r, b in zip(scenes, batch, backwards, strict=True):
+        alone = SafetyFilter(FilterConfig(backend=backend)).filter(x)
+        for other in (alone, b):
+            assert (other.status, other.message, other.margins) == (r.status, r.message, r.margins)
+            assert np.array_equal(other.trajectory, r.trajectory)
+
