@@ -172,7 +172,8 @@ class DemoRun:
                 path = self.out / f"{stem}_{backend}.jsonl"
                 filtered[label] = path
                 if not self.skip(label, path):
-                    self.vad(label, ["filter", flag, str(src), "--out", str(path), "--backend", backend])
+                    self.vad(label, ["filter", flag, str(src), "--out", str(path), "--backend", backend,
+                                     "--workers", str(self.cfg.workers)])
         return filtered
 
     def report(self, records: Path, preds: dict[str, Path], filtered: dict[str, Path]) -> Path:

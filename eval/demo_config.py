@@ -15,4 +15,4 @@ class DemoConfig:
     quick_scenes: int = 2
     quick_scene_seconds: float = 6.0  # [s]
     quick_steps: int = 6
-    workers: int = 2  # synthetic-world processes
+    workers: int = 2  # processes of the synthetic world and of the safety filter

@@ -20,7 +20,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from safety.backend import Backend, make_backend
+from safety.backend import BACKENDS, Backend, make_backend
 from safety.check import Verification, verify
 from safety.config import FilterConfig
 from safety.fallback import braking_plan
@@ -38,6 +38,7 @@ class SafetyFilter:
     def __init__(self, config: FilterConfig | None = None, backend: Backend | None = None):
         self.config = config or FilterConfig()
         self.backend = backend or make_backend(self.config.backend, self.config)
+        self._config_backend = backend is None  # the backend is the config's (worker processes can rebuild it)
 
     def filter(self, inp: FilterInput) -> FilterResult:
         start = time.perf_counter()
@@ -112,11 +113,23 @@ class SafetyFilter:
                             1e3 * (time.perf_counter() - start), iterations, raw_v.margins, v.margins,
                             v.kinematics_ok, message)
 
-    def filter_batch(self, inputs: Iterable[FilterInput], progress: bool = False) -> list[FilterResult]:
-        """Filter many plans with the same (warm) backend; `progress` shows a tqdm bar."""
+    def filter_batch(self, inputs: Iterable[FilterInput], progress: bool = False, workers: int = 1
+                     ) -> list[FilterResult]:
+        """Filter many plans with the same (warm) backend; `progress` shows a tqdm bar. `workers` > 1: that
+        many processes, each with its own filter of this config (safety.parallel; the same results, in
+        order; a custom backend object stays in this process, so it needs workers = 1)."""
         items = list(inputs)
+        if workers > 1 and not self._config_backend:
+            raise ValueError(f"workers = {workers} needs the config's own backend ({', '.join(BACKENDS)}), "
+                             f"not a backend object ({self.backend.name!r})")
+        if workers > 1:
+            from safety.parallel import filter_parallel
+
+            results = filter_parallel(self.config, items, min(workers, max(1, len(items))))
+        else:
+            results = (self.filter(x) for x in items)
         if progress:
             from tqdm import tqdm
 
-            items = tqdm(items, desc=f"filter ({self.backend.name})", unit="plan")
-        return [self.filter(x) for x in items]
+            results = tqdm(results, total=len(items), desc=f"filter ({self.backend.name})", unit="plan")
+        return list(results)

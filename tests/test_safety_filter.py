@@ -198,3 +198,18 @@ def test_a_plan_does_not_depend_on_the_plans_filtered_before_it(backend):
             assert (other.status, other.message, other.margins) == (r.status, r.message, r.margins)
             assert np.array_equal(other.trajectory, r.trajectory)
 
+
+def test_filter_batch_on_two_workers_gives_the_sequential_results():
+    from safety.random_scene import random_scene
+
+    rng = np.random.default_rng(8)
+    scenes = [random_scene(rng, int(rng.choice([4, 8, 32])), 20, token=str(i)) for i in range(16)]
+    f = SafetyFilter(FilterConfig())
+    one, two = f.filter_batch(scenes), f.filter_batch(scenes, workers=2)
+    assert [r.token for r in two] == [s.token for s in scenes]
+    assert sum(r.status in (FilterStatus.SOLVED, FilterStatus.RELAXED) for r in one) >= 4
+    for a, b in zip(one, two, strict=True):
+        assert (a.status, a.message, a.margins, a.iterations) == (b.status, b.message, b.margins, b.iterations)
+        assert np.array_equal(a.trajectory, b.trajectory)
+    with pytest.raises(ValueError, match="backend object"):
+        SafetyFilter(FilterConfig(), backend=make_filter("qp").backend).filter_batch(scenes, workers=2)

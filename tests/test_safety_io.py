@@ -118,3 +118,20 @@ def test_vad_filter_bad_config_key(tmp_path):
     src = tmp_path / "in.jsonl"
     _write_scenes(src)
     assert main(["filter", "--scenes", str(src), "--out", str(tmp_path / "o.jsonl"), "--set", "filter.nope=1"]) == 2
+
+
+def test_vad_filter_on_two_workers_writes_the_same_lines(tmp_path, capsys):
+    """--workers 2: every line, in input order, the same as on one process (bad lines too), but for the time."""
+    src = tmp_path / "in.jsonl"
+    n = _write_scenes(src)
+    rows = {}
+    for workers in ("1", "2"):
+        out = tmp_path / f"out{workers}.jsonl"
+        assert main(["filter", "--scenes", str(src), "--out", str(out), "--quiet", "--workers", workers]) == 0
+        rows[workers] = [json.loads(x) for x in out.read_text().splitlines()]
+    assert len(rows["1"]) == len(rows["2"]) == n
+    for a, b in zip(rows["1"], rows["2"], strict=True):
+        a.pop("solve_ms"), b.pop("solve_ms")  # each call's own wall time
+        assert a == b
+    assert main(["filter", "--scenes", str(src), "--out", str(tmp_path / "o.jsonl"), "--workers", "0"]) == 2
+    assert "--workers 0" in capsys.readouterr().err

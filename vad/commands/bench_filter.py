@@ -1,6 +1,7 @@
 """`vad bench filter`: latency, feasibility and iterations of the safety filter, per backend.
 
-    vad bench filter [--backends qp,nlp] [--plans 30] [--agents 0,8,32,64] [--map 20,100] [--real] [--out DIR]
+    vad bench filter [--backends qp,nlp] [--plans 30] [--agents 0,8,32,64] [--map 20,100] [--real] [--workers N]
+                     [--out DIR]
 
 For every (agents, map elements) case: random scenes (safety.random_scene, a fraction `--near` of the
 agents close to the plan, the rest anywhere in the 60 m x 30 m perception range), the wall time of the
@@ -12,7 +13,9 @@ safety-vs-deviation trade-off as a curve (printed, and a PNG): the mean L2 devia
 plans that fail the paper's thresholds (with the t0 rule) and the real-footprint collision rate. With
 `--real`, the ten real nuScenes scenes of ../shared/data/nuscenes-mini-scenarionet (GT agents with their
 real futures, the real drivable-area outlines, the expert's own future as the raw plan) give per-backend
-status counts and the L2 of the filtered plans to the expert, and the sweep runs on them.
+status counts and the L2 of the filtered plans to the expert, and the sweep runs on them. `--workers N`:
+also every random plan through one process and through N (safety.parallel) side by side, the wall times,
+the ratio and whether the results are the same but for the time (bench.json "throughput").
 """
 
 from __future__ import annotations
@@ -39,6 +42,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sweep-backends", default="qp", help="backends for the sweep (default qp)")
     p.add_argument("--real", action="store_true", help="also the real nuScenes keyframes (../shared/data)")
     p.add_argument("--real-dir", default=str(REAL_DIR), help="ScenarioNet files of the real scenes")
+    p.add_argument("--workers", type=int, default=1,
+                   help="also the throughput of all random plans on this many processes vs one (default 1: skip)")
     p.add_argument("--out", default="runs/bench_filter", help="folder for bench.json and the sweep PNG")
 
 
@@ -189,6 +194,27 @@ def _sweep(base, inputs, backend: str, expert: bool) -> list[dict]:
     return rows
 
 
+def _throughput(base, inputs, backend: str, workers: int) -> dict:
+    """Wall time of all `inputs` on one process and on `workers` (fresh filters, side by side), and whether
+    the results are the same but for the time."""
+    import dataclasses
+
+    from safety import SafetyFilter
+
+    cfg = dataclasses.replace(base, backend=backend)
+    t = time.perf_counter()
+    one = SafetyFilter(cfg).filter_batch(inputs)
+    t_one = time.perf_counter() - t
+    t = time.perf_counter()
+    many = SafetyFilter(cfg).filter_batch(inputs, workers=workers)
+    t_many = time.perf_counter() - t
+    same = all((a.status, a.message, a.margins, a.trajectory.tobytes()) == (b.status, b.message, b.margins,
+                                                                              b.trajectory.tobytes())
+               for a, b in zip(one, many, strict=True))
+    return {"plans": len(inputs), "workers": workers, "seconds_one_process": t_one, "seconds_workers": t_many,
+            "speedup": t_one / t_many, "identical_results": same}
+
+
 def _plot(sweeps: dict, path: Path) -> None:
     import matplotlib
 
@@ -236,7 +262,11 @@ def run(args: argparse.Namespace) -> int:
     except ValueError:
         print("vad bench filter: --agents and --map take comma-separated integers", file=sys.stderr)
         return 2
+    if args.workers < 1:
+        print(f"vad bench filter: --workers {args.workers}: must be >= 1", file=sys.stderr)
+        return 2
     report: dict = {"config": dataclasses.asdict(base), "cases": []}
+    every_scene = []
     print(f"{'agents':>6} {'map':>4} {'backend':>7} {'med ms':>7} {'p99 ms':>7} {'med* ms':>8} {'p99* ms':>8} "
           f"{'cpu ms':>6} {'cpu* ms':>7} {'feas':>5} {'solved*':>7} {'iters':>5} {'osqp ms':>7} {'ratio':>6}  status"
           "   (* = plans the filter had to solve; ms = wall, cpu = process CPU time; status: count@median ms)")
@@ -245,6 +275,7 @@ def run(args: argparse.Namespace) -> int:
             rng = np.random.default_rng(args.seed + 1000 * na + nm)
             scenes = [random_scene(rng, na, nm, token=f"a{na}_m{nm}_{i}", near_fraction=args.near)
                       for i in range(args.plans)]
+            every_scene += scenes
             need = next((s for s in scenes if not verify(s, s.plan, base).ok), None)
             bare = _bare_osqp_ms(need, base) if need is not None else float("nan")
             for b in backends:
@@ -263,6 +294,13 @@ def run(args: argparse.Namespace) -> int:
                       f"{s['median_cpu_ms_intervened']:7.1f} {s['feasible_rate']:5.2f} "
                       f"{s['solved_rate_intervened']:7.2f} {s['iterations_median']:5.0f} {bare:7.3f} "
                       f"{s['ratio_to_bare_osqp']:6.1f}  {st}", flush=True)
+    if args.workers > 1 and every_scene:
+        report["throughput"] = {}
+        print(f"\nthroughput, all {len(every_scene)} random plans, one process vs {args.workers} (wall time):")
+        for b in backends:
+            tp = report["throughput"][b] = _throughput(base, every_scene, b, args.workers)
+            print(f"  {b}: {tp['seconds_one_process']:.2f} s vs {tp['seconds_workers']:.2f} s = "
+                  f"{tp['speedup']:.2f}x; results identical but for the time: {tp['identical_results']}", flush=True)
     real_inputs = None
     if args.real:
         path = Path(args.real_dir)

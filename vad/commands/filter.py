@@ -1,7 +1,10 @@
 """`vad filter`: run plans through the safety filter, JSON lines in, JSON lines out.
 
-    vad filter --scenes IN.jsonl --out OUT.jsonl [--backend qp|nlp] [--set filter.key=value]
+    vad filter --scenes IN.jsonl --out OUT.jsonl [--backend qp|nlp] [--workers N] [--set filter.key=value]
     vad filter --preds PREDS.jsonl --out FILTERED.jsonl     (a `vad predict` file: its lines are scene lines)
+
+`--workers N` filters on N processes (safety.parallel): the same lines in the same order (each plan's
+`solve_ms` is its own call's wall time inside its worker).
 
 A line that cannot be parsed becomes an `invalid_input` line with the reason (file, line, field); nothing is
 dropped. The output is written under a temporary name and renamed when complete.
@@ -20,6 +23,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     src.add_argument("--preds", metavar="PREDS.jsonl", help="predictions file of `vad predict`")
     parser.add_argument("--out", required=True, metavar="OUT.jsonl", help="filtered plans, one line per input")
     parser.add_argument("--backend", choices=("qp", "nlp"), default=None, help="overrides filter.backend")
+    parser.add_argument("--workers", type=int, default=1, metavar="N",
+                        help="parallel filter processes (default 1; the output does not depend on it)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -39,6 +44,9 @@ def run(args: argparse.Namespace) -> int:
     if args.backend:
         cfg = dataclasses.replace(cfg, backend=args.backend)
     path = Path(args.scenes or args.preds)
+    if args.workers < 1:
+        print(f"vad filter: --workers {args.workers}: must be >= 1", file=sys.stderr)
+        return 2
     if not path.is_file():
         print(f"vad filter: {path}: no such file", file=sys.stderr)
         return 2
@@ -47,14 +55,21 @@ def run(args: argparse.Namespace) -> int:
     nan = Margins(*(4 * [float("nan")]))
 
     def results():
-        lines = read_scenes(path)
+        lines = read_scenes(path)  # streamed on one process; read whole for the workers
+        solved = None
+        if args.workers > 1:
+            from safety.parallel import filter_parallel
+
+            lines = list(lines)
+            scenes = [line.scene for line in lines if line.scene is not None]
+            solved = filter_parallel(cfg, scenes, max(1, min(args.workers, len(scenes))))
         for line in tqdm(lines, desc=f"filter ({cfg.backend})", unit="plan", disable=args.quiet):
             if line.scene is None:
                 plan = line.plan if line.plan is not None else np.zeros((0, 2))
                 r = FilterResult(line.token, cfg.backend, FilterStatus.INVALID_INPUT, trajectory(plan, 0.5), False,
                                  0.0, 0, nan, nan, False, line.error)
             else:
-                r = filt.filter(line.scene)
+                r = filt.filter(line.scene) if solved is None else next(solved)
             counts[r.status.value] += 1
             yield result_to_json(r)
 

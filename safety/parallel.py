@@ -1,0 +1,49 @@
+"""Filtering many plans on several CPU cores: worker processes, each with its own `SafetyFilter`.
+
+`filter_parallel(config, inputs, workers)` yields one `FilterResult` per input, in input order, whatever
+the number of workers. A plan's result does not depend on the plans filtered before it (the solver
+structures are only updated, and OSQP's step size is put back before every solve: safety.osqp_structure),
+so the results equal a sequential run's; only `solve_ms` is each call's own wall time, inside its worker.
+Processes, not threads: most of a plan's time is Python and numpy bookkeeping under the GIL.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator
+
+from safety.config import FilterConfig
+from safety.input import FilterInput
+from safety.result import FilterResult
+
+CHUNK = 4  # plans handed to a worker at a time (a few, so that slow plans spread over the workers)
+
+_WORKER_FILTER = None  # the SafetyFilter of this worker process
+
+
+def _start_worker(config: FilterConfig) -> None:
+    global _WORKER_FILTER
+    from safety.filter import SafetyFilter
+
+    _WORKER_FILTER = SafetyFilter(config)
+
+
+def _filter_one(inp: FilterInput) -> FilterResult:
+    return _WORKER_FILTER.filter(inp)
+
+
+def filter_parallel(config: FilterConfig, inputs: Iterable[FilterInput], workers: int) -> Iterator[FilterResult]:
+    """Results of `SafetyFilter(config).filter` for every input, in order, from `workers` (>= 1) processes
+    (fork where the platform has it: workers start at once and need no importable __main__)."""
+    if workers < 1:
+        raise ValueError(f"workers = {workers} must be >= 1")
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+    with ProcessPoolExecutor(workers, mp_context=mp.get_context(method), initializer=_start_worker,
+                             initargs=(config,)) as pool:
+        try:
+            yield from pool.map(_filter_one, inputs, chunksize=CHUNK)
+        except BaseException:
+            pool.shutdown(cancel_futures=True)
+            raise
