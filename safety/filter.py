@@ -119,13 +119,15 @@ class SafetyFilter:
         many processes, each with its own filter of this config (safety.parallel; the same results, in
         order; a custom backend object stays in this process, so it needs workers = 1)."""
         items = list(inputs)
+        if workers < 1:
+            raise ValueError(f"workers = {workers} must be >= 1")
         if workers > 1 and not self._config_backend:
             raise ValueError(f"workers = {workers} needs the config's own backend ({', '.join(BACKENDS)}), "
                              f"not a backend object ({self.backend.name!r})")
-        if workers > 1:
+        if workers > 1 and len(items) > 1:
             from safety.parallel import filter_parallel
 
-            results = filter_parallel(self.config, items, min(workers, max(1, len(items))))
+            results = filter_parallel(self.config, items, min(workers, len(items)))
         else:
             results = (self.filter(x) for x in items)
         if progress:

@@ -211,5 +211,8 @@ def test_filter_batch_on_two_workers_gives_the_sequential_results():
     for a, b in zip(one, two, strict=True):
         assert (a.status, a.message, a.margins, a.iterations) == (b.status, b.message, b.margins, b.iterations)
         assert np.array_equal(a.trajectory, b.trajectory)
+    with pytest.raises(ValueError, match="must be >= 1"):
+        f.filter_batch(scenes, workers=0)
+    assert f.filter_batch(scenes[:1], workers=2)[0].status == one[0].status  # one plan: no processes
     with pytest.raises(ValueError, match="backend object"):
         SafetyFilter(FilterConfig(), backend=make_filter("qp").backend).filter_batch(scenes, workers=2)
