@@ -8,7 +8,8 @@ For one plan:
    braking profile along the raw path, ranked by (kinematic limits broken, summed constraint shortfall with
    a real-footprint overlap counted 10x): a backend candidate -> `relaxed`, the braking profile (or a
    failed solver) -> `fallback`; where the raw plan itself ranks best, it is returned unchanged as
-   `relaxed` (intervened = False): the filter never makes a plan worse than its input.
+   `relaxed` (intervened = False): the filter never makes a plan worse than its input. (A candidate that
+   breaks a kinematic limit while the raw plan is drivable can do neither: only a message verifies it.)
 Never raises: an unexpected error inside a backend also ends in `fallback`, with its message.
 """
 
@@ -25,6 +26,7 @@ from safety.check import Verification, verify
 from safety.config import FilterConfig
 from safety.fallback import braking_plan
 from safety.input import FilterInput
+from safety.kinematics import kinematic_violations
 from safety.poses import trajectory
 from safety.prepare import prepare
 from safety.result import FilterResult, FilterStatus, Margins
@@ -74,6 +76,10 @@ class SafetyFilter:
                                 raw_v.kinematics_ok, "")
         iterations, note = 0, ""
         candidates: list[tuple[np.ndarray, Verification]] = []
+        # where the raw plan is drivable, a candidate that breaks a kinematic limit can neither pass nor
+        # outrank it: its full verification waits until a message needs its failures (see below)
+        undrivable: list[np.ndarray] = []
+        defer = cfg.kinematics and raw_v.kinematics_ok
         try:
             prep = prepare(inp, cfg, tracks)
             out = self.backend.solve(prep, cfg)
@@ -82,6 +88,10 @@ class SafetyFilter:
             if out.converged:
                 for plan in (out.plan,) + tuple(out.earlier):  # an SQP round can overshoot: earlier ones too
                     if np.all(np.isfinite(plan)):
+                        if defer and kinematic_violations(plan, inp.dt, inp.ego.speed, inp.ego.accel, cfg,
+                                                          cfg.tolerance):
+                            undrivable.append(plan)
+                            continue
                         v = verify(inp, plan, cfg, tracks)
                         candidates.append((plan, v))
                         if v.ok:
@@ -93,6 +103,13 @@ class SafetyFilter:
         # the minimum-violation drivable plan: kinematics first, then the summed constraint shortfall
         rank = lambda c: (cfg.kinematics and not c[1].kinematics_ok, c[1].shortfall)  # noqa: E731
         best = min(candidates, key=rank, default=None)
+        if best is None and undrivable and rank((brake, brake_v)) < rank((raw, raw_v)):
+            # braking is returned and its message names the best plan found: only undrivable ones were
+            try:
+                candidates = [(plan, verify(inp, plan, cfg, tracks)) for plan in undrivable]
+                best = min(candidates, key=rank)
+            except Exception as e:  # never raise
+                note = f"{type(e).__name__}: {e}"
         if rank((raw, raw_v)) <= min(rank((brake, brake_v)), rank(best) if best else (True, np.inf)):
             # never worse than the input: nothing found violates less than the raw plan itself
             return FilterResult(inp.token, self.backend.name, FilterStatus.RELAXED, trajectory(inp.plan, inp.dt),

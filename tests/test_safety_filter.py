@@ -216,3 +216,27 @@ def test_filter_batch_on_two_workers_gives_the_sequential_results():
     assert f.filter_batch(scenes[:1], workers=2)[0].status == one[0].status  # one plan: no processes
     with pytest.raises(ValueError, match="backend object"):
         SafetyFilter(FilterConfig(), backend=make_filter("qp").backend).filter_batch(scenes, workers=2)
+
+
+def test_an_undrivable_candidate_loses_to_a_drivable_raw_plan_and_is_still_named():
+    """A candidate that breaks a kinematic limit (here: 60 m in one step) cannot pass and ranks below a
+    drivable raw plan, so the filter verifies it fully only where a message needs its failures: braking
+    returned, 'braking violates less than the best plan found: ...kinematics...'."""
+    from safety.backend import SolveOutput
+
+    class Teleport:
+        name = "teleport"
+
+        def solve(self, prep, cfg):
+            plan = np.asarray(prep.inp.plan, np.float64).copy()
+            plan[0] += [60.0, 0.0]
+            return SolveOutput(plan, 1, 0.0, True)
+
+    inp = ALL["stopped_vehicle"]()
+    f = SafetyFilter(FilterConfig(), backend=Teleport())
+    raw_v = verify(inp, inp.plan, f.config)
+    assert raw_v.kinematics_ok and not raw_v.ok  # drivable, unsafe
+    r = f.filter(inp)
+    assert r.status == FilterStatus.FALLBACK, r.message
+    assert r.message.startswith("braking violates less than the best plan found: ") and "kinematics" in r.message
+    honest(f, inp, r)
