@@ -3,7 +3,8 @@
 Independent of both backends: oriented boxes along the continuous trajectory against the agent boxes
 (safety.collision) and the map polylines (safety.polyline_distance), exact compiled geometry for the bulk,
 with python-fcl (agents) and shapely (boundary distances and crossings, divider headings) recomputing every
-value a verdict or a reported margin hangs on; and the kinematic limits.
+value a verdict or a reported margin of the plan hangs on (a t0 value only where it can set a bound: see
+T0_CONFIRM); and the kinematic limits.
 `verify(inp, plan, cfg)` is what the filter calls before it names anything `solved`; the evaluation uses it
 for raw and filtered plans alike, and `trajectory_collisions` (re-exported) for the collision metric.
 
