@@ -311,11 +311,14 @@ def _direction(inp, cfg, fp: _Footprints, times, failures, short_out) -> tuple[f
     return float(m.min()), h0
 
 
-def verify(inp: FilterInput, plan: np.ndarray, cfg, tracks: Tracks | None = None) -> Verification:
+def verify(inp: FilterInput, plan: np.ndarray, cfg, tracks: Tracks | None = None,
+           kinematics: list[str] | None = None) -> Verification:
     """Margins of `plan` (T, 2) in the scene of `inp` (a validated FilterInput) and whether it passes.
 
     `cfg` is a FilterConfig; its switches select the constraints; margins of switched-off constraints are
-    still computed and reported. `tracks`: precomputed agent tracks (safety.tracks.agent_tracks).
+    still computed and reported. `tracks`: precomputed agent tracks (safety.tracks.agent_tracks);
+    `kinematics`: the plan's `kinematic_violations(plan, inp.dt, inp.ego.speed, inp.ego.accel, cfg,
+    cfg.tolerance)` where the caller has just computed them (the filter's kinematic short-cut).
     """
     plan = np.asarray(plan, np.float64)
     failures: list[str] = []
@@ -337,7 +340,8 @@ def verify(inp: FilterInput, plan: np.ndarray, cfg, tracks: Tracks | None = None
     dir_f: list[str] = []
     dir_s: list[float] = []
     dm, dm0 = _direction(inp, cfg, fp, tau, dir_f, dir_s)
-    kin = kinematic_violations(plan, inp.dt, inp.ego.speed, inp.ego.accel, cfg, cfg.tolerance)
+    kin = kinematic_violations(plan, inp.dt, inp.ego.speed, inp.ego.accel, cfg, cfg.tolerance) \
+        if kinematics is None else kinematics
     shortfall = 0.0
     if cfg.agents:
         failures += agent_f

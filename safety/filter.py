@@ -88,11 +88,12 @@ class SafetyFilter:
             if out.converged:
                 for plan in (out.plan,) + tuple(out.earlier):  # an SQP round can overshoot: earlier ones too
                     if np.all(np.isfinite(plan)):
-                        if defer and kinematic_violations(plan, inp.dt, inp.ego.speed, inp.ego.accel, cfg,
-                                                          cfg.tolerance):
+                        kin = kinematic_violations(plan, inp.dt, inp.ego.speed, inp.ego.accel, cfg,
+                                                   cfg.tolerance) if defer else None
+                        if kin:
                             undrivable.append(plan)
                             continue
-                        v = verify(inp, plan, cfg, tracks)
+                        v = verify(inp, plan, cfg, tracks, kin)
                         candidates.append((plan, v))
                         if v.ok:
                             return self._result(inp, FilterStatus.SOLVED, plan, v, raw_v, iterations, "", start)
@@ -144,7 +145,7 @@ class SafetyFilter:
         if workers > 1 and len(items) > 1:
             from safety.parallel import filter_parallel
 
-            results = filter_parallel(self.config, items, min(workers, len(items)))
+            results = filter_parallel(self.config, items, workers)
         else:
             results = (self.filter(x) for x in items)
         if progress:

@@ -2,14 +2,14 @@
 
 `filter_parallel(config, inputs, workers)` yields one `FilterResult` per input, in input order, whatever
 the number of workers. A plan's result does not depend on the plans filtered before it (the solver
-structures are only updated, and OSQP's step size is put back before every solve: safety.osqp_structure),
-so the results equal a sequential run's; only `solve_ms` is each call's own wall time, inside its worker.
+structures are reused, but nothing of an earlier solve carries over: safety.osqp_structure), so the results
+equal a sequential run's bit for bit; only `solve_ms` is each call's own wall time, inside its worker.
 Processes, not threads: most of a plan's time is Python and numpy bookkeeping under the GIL.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterator, Sequence
 
 from safety.config import FilterConfig
 from safety.input import FilterInput
@@ -31,17 +31,18 @@ def _filter_one(inp: FilterInput) -> FilterResult:
     return _WORKER_FILTER.filter(inp)
 
 
-def filter_parallel(config: FilterConfig, inputs: Iterable[FilterInput], workers: int) -> Iterator[FilterResult]:
-    """Results of `SafetyFilter(config).filter` for every input, in order, from `workers` (>= 1) processes
-    (fork where the platform has it: workers start at once and need no importable __main__)."""
+def filter_parallel(config: FilterConfig, inputs: Sequence[FilterInput], workers: int) -> Iterator[FilterResult]:
+    """Results of `SafetyFilter(config).filter` for every input, in order, from `workers` (>= 1; at most one
+    per input) processes (fork where the platform has it: workers start at once and need no importable
+    __main__)."""
     if workers < 1:
         raise ValueError(f"workers = {workers} must be >= 1")
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
     method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-    with ProcessPoolExecutor(workers, mp_context=mp.get_context(method), initializer=_start_worker,
-                             initargs=(config,)) as pool:
+    with ProcessPoolExecutor(max(1, min(workers, len(inputs))), mp_context=mp.get_context(method),
+                             initializer=_start_worker, initargs=(config,)) as pool:
         try:
             yield from pool.map(_filter_one, inputs, chunksize=CHUNK)
         except BaseException:

@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
             lines = list(lines)
             scenes = [line.scene for line in lines if line.scene is not None]
             if len(scenes) > 1:
-                solved = filter_parallel(cfg, scenes, min(args.workers, len(scenes)))
+                solved = filter_parallel(cfg, scenes, args.workers)
         for line in tqdm(lines, desc=f"filter ({cfg.backend})", unit="plan", disable=args.quiet):
             if line.scene is None:
                 plan = line.plan if line.plan is not None else np.zeros((0, 2))
