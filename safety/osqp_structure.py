@@ -16,8 +16,8 @@ worker process), bit for bit. Two pieces of OSQP state carried over otherwise:
 - the data scaling: a matrix update unscales the stored data with the previous scaling, recomputes the
   scaling (Ruiz equilibration, and the cost scale from P and q) and scales again, so the numbers OSQP
   solved with differed in their last bits with the previous solve's data; its iterations grew that to
-  ~1e-5 m in the plans, and the NLP's warm start into other IPOPT outcomes (3 of 100 random plans changed
-  status with the order they were filtered in). Each solve first loads its own matrices with a zero cost,
+  ~1e-5 m in the plans, and the NLP's warm start into other IPOPT outcomes (100 random plans gave 38 or 35
+  solved with the order they were filtered in). Each solve first loads its own matrices with a zero cost,
   which fixes the scaling from exact numbers (the previous solve's are all replaced), then its cost and
   bounds with the same matrices: one more matrix update (a KKT refactorisation, 60-140 us a solve).
 """
