@@ -12,11 +12,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from safety.infeasibility import certainly_infeasible
 from safety.linearize import Layout, linearize
 from safety.objective import step_cost_matrix
 from safety.osqp_structure import TrustRegionQP
 from safety.prepare import Prepared
-from safety.row_packing import binding_rows, certainly_infeasible, pack, row_capacity
+from safety.row_packing import binding_rows, pack, row_capacity
 from safety.slack_prices import SOFT_ITER_FACTOR, slack_prices
 
 EXTEND = 30.0  # [m] straight extension beyond the raw path's end

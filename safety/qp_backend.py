@@ -15,6 +15,7 @@ import numpy as np
 import osqp
 
 from safety.backend import SolveOutput
+from safety.infeasibility import certainly_infeasible
 from safety.kinematic_rows import kinematic_rows
 from safety.linearize import Layout, Rows, linearize
 from safety.linearize_kernels import direction_matrix, separation_matrix
@@ -22,7 +23,7 @@ from safety.objective import cost_matrix, difference_matrix
 from safety.osqp_structure import TrustRegionQP
 from safety.path_speed import retime_along_path
 from safety.prepare import Prepared
-from safety.row_packing import binding_rows, certainly_infeasible, pack, row_capacity
+from safety.row_packing import binding_rows, pack, row_capacity
 from safety.slack_prices import SOFT_ITER_FACTOR, slack_prices
 
 OK_STATUS = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)

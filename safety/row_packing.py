@@ -47,23 +47,3 @@ def pack(A: np.ndarray, lo: np.ndarray, price: np.ndarray, keep: np.ndarray, cap
     price_p = np.zeros(capacity)
     price_p[:k] = price[keep]
     return A_p, lo_p, price_p
-
-
-def certainly_infeasible(A: np.ndarray, lo: np.ndarray, center: np.ndarray, radius: float, eps: float) -> bool:
-    """Whether some row of A z >= lo fails everywhere in the box |z - center|_inf <= radius by more than
-    OSQP's termination could absorb: its largest value over the box, a.c + radius |a|_1, stays below the
-    bound by over twice the residual tolerance of an accepted ("solved inaccurate": 10 eps) point, bounded
-    over all points near the box. The hard problem then has no point OSQP could accept (every outcome
-    goes to the minimum-violation problem), so that solve is skipped. Needs a finite radius."""
-    if not np.isfinite(radius):
-        return False
-    fin = lo > INACTIVE
-    if not fin.any():
-        return False
-    A, lo = A[fin], lo[fin]
-    a1 = np.abs(A).sum(1)
-    Ac = A @ center
-    scale = max(float((np.abs(Ac) + (radius + 1.0) * a1).max()), float(np.abs(lo).max()),
-                float(np.abs(center).max()) + radius + 1.0)  # bounds |Ax| and |z| near the box
-    tol = 10.0 * eps * (1.0 + scale)
-    return bool((lo - (Ac + radius * a1) > 2.0 * tol * (1.0 + a1)).any())

@@ -76,28 +76,3 @@ def test_compiled_box_distance_is_fcls():
     assert np.allclose(values[ref < 0.0], ref[ref < 0.0], atol=1e-9)
     _, smallest = min_clearance(ec, ey, (4.084, 1.85), ac, ay, sz, bound=-np.inf)
     assert smallest == pytest.approx(ref.min(), abs=1e-9)  # made exact although nothing was below the bound
-
-
-def test_certainly_infeasible_only_where_no_point_of_the_box_is_acceptable():
-    import osqp
-    import scipy.sparse as sp
-
-    from safety.row_packing import certainly_infeasible
-
-    rng = np.random.default_rng(4)
-    c, r, eps = np.zeros(4), 1.0, 1e-4
-    A = np.vstack([rng.normal(size=(20, 4)), [[1.0, 0.0, 0.0, 0.0]]])
-    lo = A @ c - rng.uniform(1.0, 3.0, 21)  # every row holds at the centre
-    assert not certainly_infeasible(A, lo, c, r, eps)
-    lo[-1] = r + 0.005  # x_0 >= 1.005: out of the box by 5 mm, within what OSQP's tolerances may accept
-    assert not certainly_infeasible(A, lo, c, r, eps)
-    lo[-1] = r + 0.5  # out of the box by 0.5 m: no acceptable point
-    assert certainly_infeasible(A, lo, c, r, eps)
-    assert not certainly_infeasible(A, lo, c, np.inf, eps)  # without a trust region, nothing is certain
-    # and OSQP agrees: the hard problem with the trust region has no solution it accepts
-    s = osqp.OSQP()
-    Ab = sp.csc_matrix(np.vstack([A, np.eye(4)]))
-    s.setup(sp.identity(4, format="csc"), np.zeros(4), Ab, np.concatenate([lo, c - r]),
-            np.concatenate([np.full(21, np.inf), c + r]), eps_abs=eps, eps_rel=eps, verbose=False)
-    assert s.solve(raise_error=False).info.status_val not in (osqp.SolverStatus.OSQP_SOLVED,
-                                                            osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
