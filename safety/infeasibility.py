@@ -15,10 +15,11 @@ Tolerance: a point OSQP accepts ("solved inaccurate": residuals up to 10 eps (1 
 violate rows and the trust region by that much, so the proof runs on the system loosened by it: every row
 by twice the tolerance times (1 + |a|_1), the box by the tolerance, with the scale taken from the bounds,
 the centre and, within a trust region, the rows' largest values over it. The first round's scale is the
-bounds' and the centre's (a point near the plan has row values of the order of their bounds): measured,
-the certificate never fired on a hard round OSQP solved (629 hard rounds of 300 random plans, 8-64
-agents: it proved 225 of the 426 that failed, 154 of the 195 re-timing ones); were it ever to, that round's soft problem, whose
-unpriced optimum is the hard one, would still find its point within the soft trust region.
+bounds' and the centre's (a point near the plan has row values of the order of their bounds), which is
+a measured rule, not a bound: the certificate never fired on a hard round OSQP solved (629 hard rounds
+of 300 random plans, 8-64 agents: it proved 225 of the 426 that failed, 154 of the 195 re-timing ones).
+Were it ever to, the round's soft problem would still find the feasible point where it lies within the
+soft trust region (with no slack to pay, its optimum there is the hard one), and the verifier decides.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from numba import njit
 
 from safety.row_packing import INACTIVE
 
-SWEEPS = 4  # passes over the rows (the proofs measured needed at most 3, but for one in 265)
+SWEEPS = 4  # passes over the rows: of the 226 proofs that 30 find on the rounds above, 1 / 2 / 3 find 191 / 217 / 225
 
 
 @njit(cache=True)
