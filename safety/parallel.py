@@ -20,21 +20,25 @@ CHUNK = 4  # plans handed to a worker at a time (a few, so that slow plans sprea
 _WORKER_FILTER = None  # the SafetyFilter of this worker process
 
 
-def _start_worker(config: FilterConfig) -> None:
+def _start_worker(config: FilterConfig, warm_up: tuple[int, float] | None) -> None:
     global _WORKER_FILTER
     from safety.filter import SafetyFilter
 
     _WORKER_FILTER = SafetyFilter(config)
+    if warm_up is not None:
+        _WORKER_FILTER.warm_up(*warm_up)
 
 
 def _filter_one(inp: FilterInput) -> FilterResult:
     return _WORKER_FILTER.filter(inp)
 
 
-def filter_parallel(config: FilterConfig, inputs: Sequence[FilterInput], workers: int) -> Iterator[FilterResult]:
+def filter_parallel(config: FilterConfig, inputs: Sequence[FilterInput], workers: int,
+                    warm_up: tuple[int, float] | None = None) -> Iterator[FilterResult]:
     """Results of `SafetyFilter(config).filter` for every input, in order, from `workers` (>= 1; at most one
     per input) processes (fork where the platform has it: workers start at once and need no importable
-    __main__)."""
+    __main__). `warm_up` (horizon, dt): each worker first runs `SafetyFilter.warm_up` with them, so that
+    no plan's `solve_ms` carries the process's loading."""
     if workers < 1:
         raise ValueError(f"workers = {workers} must be >= 1")
     import multiprocessing as mp
@@ -42,7 +46,7 @@ def filter_parallel(config: FilterConfig, inputs: Sequence[FilterInput], workers
 
     method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
     with ProcessPoolExecutor(max(1, min(workers, len(inputs))), mp_context=mp.get_context(method),
-                             initializer=_start_worker, initargs=(config,)) as pool:
+                             initializer=_start_worker, initargs=(config, warm_up)) as pool:
         try:
             yield from pool.map(_filter_one, inputs, chunksize=CHUNK)
         except BaseException:

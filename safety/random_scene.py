@@ -1,4 +1,5 @@
-"""Random scenes for the property test and the benchmark: a road, agents around it, a raw plan along it.
+"""Random scenes for the property test, the benchmark and the filter's warm-up: a road, agents around it,
+a raw plan along it.
 
 `random_scene(rng, n_agents, n_map)` draws a gently curving plan at a random speed, boundaries on both
 sides (sometimes close), dividers, and agents moving at random, a fraction of them close to the plan.

@@ -182,7 +182,8 @@ def test_a_failing_backend_ends_in_fallback_not_an_exception():
 @pytest.mark.parametrize("backend", ["qp", "nlp"])
 def test_a_plan_does_not_depend_on_the_plans_filtered_before_it(backend):
     """Bit for bit: the solver structures are reused across scenes, but neither OSQP's adapted step size
-    nor its data scaling carries over (safety.osqp_structure); the NLP starts from the QP's plan."""
+    nor its data scaling carries over (safety.osqp_structure); the NLP starts from the QP's plan. So
+    alone, after the others, in reverse order and after the warm-up's scenes, a plan is the same."""
     from safety.random_scene import random_scene
 
     rng = np.random.default_rng(7)
@@ -192,9 +193,12 @@ def test_a_plan_does_not_depend_on_the_plans_filtered_before_it(backend):
     changed = [r for r in batch if r.status in (FilterStatus.SOLVED, FilterStatus.RELAXED)]
     assert len(changed) >= n // 3  # the comparison covers plans the solver produced
     backwards = SafetyFilter(FilterConfig(backend=backend)).filter_batch(scenes[::-1])[::-1]
-    for x, r, b in zip(scenes, batch, backwards, strict=True):
+    warmed = SafetyFilter(FilterConfig(backend=backend))
+    assert warmed.warm_up() > 0.0  # its own scenes first (the warm-up of `vad filter`)
+    after_warm_up = warmed.filter_batch(scenes)
+    for x, r, b, w in zip(scenes, batch, backwards, after_warm_up, strict=True):
         alone = SafetyFilter(FilterConfig(backend=backend)).filter(x)
-        for other in (alone, b):
+        for other in (alone, b, w):
             assert (other.status, other.message, other.margins) == (r.status, r.message, r.margins)
             assert np.array_equal(other.trajectory, r.trajectory)
 

@@ -1,6 +1,7 @@
 """The JSON-lines scene format, results, and `vad filter` end to end."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -121,17 +122,21 @@ def test_vad_filter_bad_config_key(tmp_path):
 
 
 def test_vad_filter_on_two_workers_writes_the_same_lines(tmp_path, capsys):
-    """--workers 2: every line, in input order, the same as on one process (bad lines too), but for the time."""
+    """--workers 2: every line, in input order, the same as on one process (bad lines too), but for the time;
+    and the same again without the warm-up."""
     src = tmp_path / "in.jsonl"
     n = _write_scenes(src)
-    rows = {}
-    for workers in ("1", "2"):
-        out = tmp_path / f"out{workers}.jsonl"
-        assert main(["filter", "--scenes", str(src), "--out", str(out), "--quiet", "--workers", workers]) == 0
-        rows[workers] = [json.loads(x) for x in out.read_text().splitlines()]
-    assert len(rows["1"]) == len(rows["2"]) == n
-    for a, b in zip(rows["1"], rows["2"], strict=True):
-        a.pop("solve_ms"), b.pop("solve_ms")  # each call's own wall time
-        assert a == b
+    rows, said = {}, {}
+    for run in (["--workers", "1"], ["--workers", "2"], ["--no-warm-up"]):
+        out = tmp_path / "out.jsonl"
+        assert main(["filter", "--scenes", str(src), "--out", str(out), "--quiet", *run]) == 0
+        rows[run[-1]] = [json.loads(x) for x in out.read_text().splitlines()]
+        said[run[-1]] = capsys.readouterr().out
+    assert len(rows["1"]) == len(rows["2"]) == len(rows["--no-warm-up"]) == n
+    for a, b, c in zip(rows["1"], rows["2"], rows["--no-warm-up"], strict=True):
+        a.pop("solve_ms"), b.pop("solve_ms"), c.pop("solve_ms")  # each call's own wall time
+        assert a == b == c
+    assert re.search(r"warm-up \d+\.\d s, not in solve_ms", said["1"])
+    assert "each worker warmed up first" in said["2"] and "warm" not in said["--no-warm-up"]
     assert main(["filter", "--scenes", str(src), "--out", str(tmp_path / "o.jsonl"), "--workers", "0"]) == 2
     assert "--workers 0" in capsys.readouterr().err

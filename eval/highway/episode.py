@@ -41,6 +41,7 @@ def run_episode(scenario: str, seed: int, planner: str = "idm", backend: str = "
         from safety import FilterConfig, SafetyFilter
 
         flt = SafetyFilter(dataclasses.replace(filter_cfg or FilterConfig(), backend=backend))
+        flt.warm_up()  # loads the compiled code: the latency tally holds plans only
     env = make_env(scenario)
     try:
         env.reset(seed=seed)

@@ -170,6 +170,8 @@ def run_bench(
     store = RecordStore(records_dir)
     tokens = store.tokens(split)[:max_keyframes] if max_keyframes else store.tokens(split)
     filters = {b: SafetyFilter(dataclasses.replace(filter_cfg, backend=b)) for b in backends}
+    for f in filters.values():
+        f.warm_up()  # loads the compiled code: the latencies are of plans only
     areas = DrivableAreas(maps_dir) if maps_dir else None
     start = time.perf_counter()
     rows: list[dict[str, Any]] = []

@@ -1,10 +1,13 @@
 """`vad filter`: run plans through the safety filter, JSON lines in, JSON lines out.
 
-    vad filter --scenes IN.jsonl --out OUT.jsonl [--backend qp|nlp] [--workers N] [--set filter.key=value]
+    vad filter --scenes IN.jsonl --out OUT.jsonl [--backend qp|nlp] [--workers N] [--no-warm-up] [--set filter.key=value]
     vad filter --preds PREDS.jsonl --out FILTERED.jsonl     (a `vad predict` file: its lines are scene lines)
 
 `--workers N` filters on N processes (safety.parallel): the same lines in the same order (each plan's
-`solve_ms` is its own call's wall time inside its worker).
+`solve_ms` is its own call's wall time inside its worker). Each process first warms its filter up
+(`SafetyFilter.warm_up`, a few built-in scenes at the first scene's horizon: the compiled code loaded, the
+usual problem structures built), so that `solve_ms` is the per-plan latency of a running filter; the
+summary line gives the warm-up's time. `--no-warm-up` times the first plan cold instead.
 
 A line that cannot be parsed becomes an `invalid_input` line with the reason (file, line, field); nothing is
 dropped. The output is written under a temporary name and renamed when complete.
@@ -25,6 +28,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--backend", choices=("qp", "nlp"), default=None, help="overrides filter.backend")
     parser.add_argument("--workers", type=int, default=1, metavar="N",
                         help="parallel filter processes (default 1; the output does not depend on it)")
+    parser.add_argument("--no-warm-up", action="store_true",
+                        help="skip the warm-up: the first plan's solve_ms then includes loading the compiled code")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -54,6 +59,11 @@ def run(args: argparse.Namespace) -> int:
     counts: Counter = Counter()
     nan = Margins(*(4 * [float("nan")]))
 
+    warm_ms: list[float] = []  # this process's warm-up time [ms]; nan: the workers warmed up (their own time)
+
+    def warm_args(scene) -> tuple[int, float]:
+        return len(np.asarray(scene.plan).reshape(-1, 2)), float(scene.dt)
+
     def results():
         lines = read_scenes(path)  # streamed on one process; read whole for the workers
         solved = None
@@ -63,13 +73,18 @@ def run(args: argparse.Namespace) -> int:
             lines = list(lines)
             scenes = [line.scene for line in lines if line.scene is not None]
             if len(scenes) > 1:
-                solved = filter_parallel(cfg, scenes, args.workers)
+                warm = None if args.no_warm_up else warm_args(scenes[0])
+                solved = filter_parallel(cfg, scenes, args.workers, warm)
+                if warm is not None:
+                    warm_ms.append(float("nan"))
         for line in tqdm(lines, desc=f"filter ({cfg.backend})", unit="plan", disable=args.quiet):
             if line.scene is None:
                 plan = line.plan if line.plan is not None else np.zeros((0, 2))
                 r = FilterResult(line.token, cfg.backend, FilterStatus.INVALID_INPUT, trajectory(plan, 0.5), False,
                                  0.0, 0, nan, nan, False, line.error)
             else:
+                if solved is None and not warm_ms and not args.no_warm_up:
+                    warm_ms.append(filt.warm_up(*warm_args(line.scene)))
                 r = filt.filter(line.scene) if solved is None else next(solved)
             counts[r.status.value] += 1
             yield result_to_json(r)
@@ -80,5 +95,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"vad filter: {path}: {e}", file=sys.stderr)
         return 2
     summary = ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
-    print(f"vad filter: {n} plans -> {args.out} ({summary})")
+    warm = ""
+    if warm_ms:
+        warm = (f"; warm-up {warm_ms[0] / 1e3:.1f} s, not in solve_ms" if warm_ms[0] == warm_ms[0]
+                else "; each worker warmed up first, not in solve_ms")
+    print(f"vad filter: {n} plans -> {args.out} ({summary}){warm}")
     return 0

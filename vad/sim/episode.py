@@ -81,6 +81,7 @@ def run_episode(
         from safety import FilterConfig, SafetyFilter
 
         flt = SafetyFilter(dataclasses.replace(filter_cfg or FilterConfig(), backend=filter_backend))
+        flt.warm_up()  # loads the compiled code: the latency tally holds plans only
     from vad.sim.traffic import ReactiveTraffic
 
     steps = int(round(seconds / SIM_DT))
