@@ -81,3 +81,12 @@ def test_never_certain_where_a_point_satisfies_every_row():
         r = np.inf if case % 2 else float(rng.uniform(0.1, 3.0))
         c = x + (0.0 if not np.isfinite(r) else rng.uniform(-r, r, n))  # x inside the box
         assert not certainly_infeasible(A, lo, c, r, 1e-4), case
+
+
+def test_no_claim_from_empty_or_non_finite_rows():
+    c = np.zeros(3)
+    assert not certainly_infeasible(np.zeros((0, 3)), np.zeros(0), c, np.inf, 1e-4)  # no rows
+    A = np.array([[1.0, 0.0, 0.0], [np.nan, 1.0, 0.0]])
+    assert not certainly_infeasible(A, np.array([-np.inf, 5.0]), c, 1.0, 1e-4)  # a NaN row proves nothing
+    assert not certainly_infeasible(A[:1], np.array([np.nan]), c, 1.0, 1e-4)  # nor a NaN bound
+    assert certainly_infeasible(A[:1], np.array([5.0]), c, 1.0, 1e-4)  # x_0 >= 5 in |x| <= 1: a proof
