@@ -36,6 +36,7 @@ from safety.validate import validate_input
 UNKNOWN = Margins(math.nan, math.nan, math.nan, math.nan)
 WARM_UP_SEED = 1
 WARM_UP_SCENES = ((8, 0.5), (8, 0.5))  # (agents, near fraction); at 6 x 0.5 s one solved, one relaxed plan
+WARM_UP_MAX_HORIZON = 12  # [steps] longer horizons warm up at this one (the compiled code is size-independent)
 
 
 class SafetyFilter:
@@ -128,19 +129,21 @@ class SafetyFilter:
                             "; ".join(best[1].failures), start)
 
     def warm_up(self, horizon: int = 6, dt: float = 0.5) -> float:
-        """Load the compiled code and build the usual problem structures before plans are timed: filters
-        two fixed random scenes of this horizon [steps] and step [s] (at 6 x 0.5 s a solved and a relaxed
-        plan: every compiled kernel runs; the results are discarded, and no later result depends on them:
-        safety.osqp_structure). Returns
-        its wall time [ms]. Without it the first plan of a process carries ~1 s of loading in its
-        `solve_ms`; structures of capacities the warm-up did not need are still built on first use
-        (an NLP structure 0.1-1 s, an OSQP one about 1 ms)."""
+        """Load the compiled code and build the usual problem structures before plans are timed.
+
+        Filters two fixed random scenes of this horizon [steps] (at most WARM_UP_MAX_HORIZON: a 100-step
+        warm-up would take ~30 s) and step [s]; at 6 x 0.5 s one is solved and one relaxed, so every
+        compiled kernel runs. The results are discarded, and no later result depends on them
+        (safety.osqp_structure). Returns its wall time [ms]. Without it the first plan of a process
+        carries ~1 s of loading in its `solve_ms`; structures of capacities the warm-up did not need are
+        still built on first use (an NLP structure 0.1-1 s, an OSQP one about 1 ms)."""
         from safety.random_scene import random_scene
 
         start = time.perf_counter()
         rng = np.random.default_rng(WARM_UP_SEED)
+        T = max(1, min(int(horizon), WARM_UP_MAX_HORIZON))
         for n_agents, near in WARM_UP_SCENES:
-            self.filter(random_scene(rng, n_agents, 20, T=horizon, dt=dt, token="warm-up", near_fraction=near))
+            self.filter(random_scene(rng, n_agents, 20, T=T, dt=dt, token="warm-up", near_fraction=near))
         return 1e3 * (time.perf_counter() - start)
 
     def _result(self, inp, status, plan, v: Verification, raw_v: Verification, iterations, message, start

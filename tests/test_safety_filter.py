@@ -244,3 +244,16 @@ def test_an_undrivable_candidate_loses_to_a_drivable_raw_plan_and_is_still_named
     assert r.status == FilterStatus.FALLBACK, r.message
     assert r.message.startswith("braking violates less than the best plan found: ") and "kinematics" in r.message
     honest(f, inp, r)
+
+
+def test_the_warm_up_is_short_whatever_the_horizon():
+    """A long horizon warms up at WARM_UP_MAX_HORIZON (a 100-step warm-up took ~30 s); a degenerate one at 1."""
+    import safety.filter as sf
+
+    f = SafetyFilter(FilterConfig())
+    seen = []
+    f.filter = lambda inp: seen.append(inp.horizon)  # only the scenes it would filter
+    for horizon in (100, 0, 6):
+        assert f.warm_up(horizon) >= 0.0
+    assert seen == [sf.WARM_UP_MAX_HORIZON] * 2 + [1] * 2 + [6] * 2
+
