@@ -59,10 +59,7 @@ def run(args: argparse.Namespace) -> int:
     counts: Counter = Counter()
     nan = Margins(*(4 * [float("nan")]))
 
-    warm_ms: list[float] = []  # this process's warm-up time [ms]; nan: the workers warmed up (their own time)
-
-    def warm_args(scene) -> tuple[int, float]:
-        return len(np.asarray(scene.plan).reshape(-1, 2)), float(scene.dt)
+    warmed: list[str] = []  # what the summary line says of the warm-up, once it has happened
 
     def results():
         lines = read_scenes(path)  # streamed on one process; read whole for the workers
@@ -73,18 +70,19 @@ def run(args: argparse.Namespace) -> int:
             lines = list(lines)
             scenes = [line.scene for line in lines if line.scene is not None]
             if len(scenes) > 1:
-                warm = None if args.no_warm_up else warm_args(scenes[0])
+                warm = None if args.no_warm_up else (scenes[0].horizon, float(scenes[0].dt))
                 solved = filter_parallel(cfg, scenes, args.workers, warm)
                 if warm is not None:
-                    warm_ms.append(float("nan"))
+                    warmed.append("each worker warmed up first, not in solve_ms")
         for line in tqdm(lines, desc=f"filter ({cfg.backend})", unit="plan", disable=args.quiet):
             if line.scene is None:
                 plan = line.plan if line.plan is not None else np.zeros((0, 2))
                 r = FilterResult(line.token, cfg.backend, FilterStatus.INVALID_INPUT, trajectory(plan, 0.5), False,
                                  0.0, 0, nan, nan, False, line.error)
             else:
-                if solved is None and not warm_ms and not args.no_warm_up:
-                    warm_ms.append(filt.warm_up(*warm_args(line.scene)))
+                if solved is None and not warmed and not args.no_warm_up:
+                    ms = filt.warm_up(line.scene.horizon, float(line.scene.dt))
+                    warmed.append(f"warm-up {ms / 1e3:.1f} s, not in solve_ms")
                 r = filt.filter(line.scene) if solved is None else next(solved)
             counts[r.status.value] += 1
             yield result_to_json(r)
@@ -95,9 +93,5 @@ def run(args: argparse.Namespace) -> int:
         print(f"vad filter: {path}: {e}", file=sys.stderr)
         return 2
     summary = ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
-    warm = ""
-    if warm_ms:
-        warm = (f"; warm-up {warm_ms[0] / 1e3:.1f} s, not in solve_ms" if warm_ms[0] == warm_ms[0]
-                else "; each worker warmed up first, not in solve_ms")
-    print(f"vad filter: {n} plans -> {args.out} ({summary}){warm}")
+    print(f"vad filter: {n} plans -> {args.out} ({summary})" + "".join(f"; {w}" for w in warmed))
     return 0
