@@ -106,7 +106,8 @@ class _NLP:
         self.g_fun = ca.Function("g", [z, params], [ca.vertcat(*g)])
         opts = {"expand": True, "print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
                 "ipopt.max_iter": cfg.nlp_max_iter, "ipopt.tol": 1e-6, "ipopt.acceptable_tol": 1e-5,
-                "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-4}
+                "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-4,
+                "ipopt.mumps_permuting_scaling": 0}  # MUMPS's automatic MC64 pass: ~30% of IPOPT's time here
         self.solver = ca.nlpsol("safety_nlp", "ipopt",
                                 {"x": ca.vertcat(z, s), "p": params, "f": f, "g": ca.vertcat(*g) + s}, opts)
 
