@@ -28,11 +28,12 @@ from safety.qp_backend import QPBackend, layout_for
 
 DELTA = 0.1  # [m] heading regularisation
 FAR_ROW = 4.0  # [m] separation rows this clear at the warm start are left out of the IPOPT round
-EPS = 1e-6
+EPS = 1e-6  # [m^2] regularises the norms (the heading, the segment length)
+ABS_EPS = 1e-4  # smooths |x| in the rotated footprint's half extent (over by at most 1% of a half size)
 
 
 def _sabs(x):
-    return ca.sqrt(x * x + EPS)
+    return ca.sqrt(x * x + ABS_EPS)
 
 
 class _NLP:
@@ -130,7 +131,7 @@ def separation_values(plan: np.ndarray, rows: Rows, layout: Layout, rc: float) -
     u = (w / np.sqrt((w * w).sum(1) + EPS)[:, None])[t_idx]
     c = (1 - alpha)[:, None] * prev[t_idx] + alpha[:, None] * plan[t_idx] + rc * u
     a = rows.sep_a
-    sabs = lambda x: np.sqrt(x * x + EPS)  # noqa: E731
+    sabs = lambda x: np.sqrt(x * x + ABS_EPS)  # noqa: E731
     he_rot = rows.sep_hl * sabs((a * u).sum(1)) + rows.sep_hw * sabs(-a[:, 0] * u[:, 1] + a[:, 1] * u[:, 0])
     he_fix = rows.sep_hl * sabs(a[:, 0]) + rows.sep_hw * sabs(a[:, 1])
     rot = rows.sep_rot.astype(float)
