@@ -1,12 +1,52 @@
 """The emergency-braking profile along the raw path, jerk-limited so that it stays drivable.
 
-Discretised like the verifier (safety.kinematics): a_t = max(a_{t-1} - max_jerk dt, -decel), v_t = max(v_{t-1} +
-a_t dt, 0), distance v_t dt per step; the positions follow the raw path (origin first) and stop at its end.
+Discretised like the verifier (safety.kinematics): v_t = (distance of step t) / dt with v_0 the ego speed,
+a_t = (v_t - v_{t-1}) / dt with a_0 the ego accel, jerk (a_t - a_{t-1}) / dt; the positions follow the raw
+path (origin first) and stop at its end. First the plain profile a_t = max(a_{t-1} - max_jerk dt, -decel)
+from a_0 = the ego accel, v_t = max(v_{t-1} + a_t dt, 0). Where that breaks the jerk limit (the step that
+stops cuts the deceleration short, and the release to a = 0 after it can jump by more than max_jerk dt),
+the shortest stop whose every jerk holds instead: a linear programme over the T accelerations (scipy's HiGHS),
+minimising the distance driven subject to v_t >= 0, a_t >= -decel and |a_t - a_{t-1}| <= max_jerk dt. Where
+no such profile exists (an ego already braking harder than the limits allow), the plain one.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+
+def _plain_speeds(T: int, dt: float, speed0: float, decel: float, accel0: float, max_jerk: float) -> np.ndarray:
+    v, a = speed0, accel0
+    out = np.empty(T)
+    for t in range(T):
+        a = max(a - max_jerk * dt, -decel)
+        v = max(v + a * dt, 0.0)
+        out[t] = v
+    return out
+
+
+def _jerk_ok(v: np.ndarray, dt: float, speed0: float, accel0: float, max_jerk: float) -> bool:
+    acc = np.diff(np.concatenate([[speed0], v])) / dt
+    jerk = np.diff(np.concatenate([[accel0], acc])) / dt
+    return bool(np.all(np.abs(jerk) <= max_jerk + 1e-9))
+
+
+def _shortest_jerk_limited_stop(T: int, dt: float, speed0: float, decel: float, accel0: float,
+                                max_jerk: float) -> np.ndarray | None:
+    """(T,) [m/s] speeds of the shortest stop with every jerk (from a_0 = accel0) within max_jerk, or None."""
+    from scipy.optimize import linprog  # scipy is a core dependency; imported where used
+
+    L = np.tril(np.ones((T, T))) * dt  # v = speed0 + L a
+    J = max_jerk * dt
+    D = np.eye(T) - np.eye(T, k=-1)  # (D a)_t = a_t - a_{t-1}; the first row reads a_1 (a_0 moves to the bound)
+    e0 = np.zeros(T)
+    e0[0] = accel0
+    A_ub = np.vstack([-L, D, -D])
+    b_ub = np.concatenate([np.full(T, speed0), J + e0, J - e0])
+    res = linprog(L.sum(0), A_ub=A_ub, b_ub=b_ub, bounds=[(-decel, None)] * T, method="highs")
+    if res.status != 0:
+        return None
+    return np.maximum(speed0 + L @ res.x, 0.0)
 
 
 def braking_plan(plan: np.ndarray, dt: float, speed0: float, decel: float, accel0: float = 0.0,
@@ -19,15 +59,16 @@ def braking_plan(plan: np.ndarray, dt: float, speed0: float, decel: float, accel
     s_path = np.concatenate([[0.0], np.cumsum(seg)])
     if s_path[-1] <= 1e-9:
         return np.zeros((T, 2))
-    v, a, s = speed0, min(accel0, 0.0), 0.0
-    dist = np.empty(T)
-    for t in range(T):
-        a = max(a - max_jerk * dt, -decel)
-        v_new = max(v + a * dt, 0.0)
-        s += v_new * dt
-        v = v_new
-        dist[t] = s
-    dist = np.minimum(dist, s_path[-1])
+    v = _plain_speeds(T, dt, speed0, decel, accel0, max_jerk)
+    if np.isfinite(max_jerk) and not _jerk_ok(v, dt, speed0, accel0, max_jerk):
+        limited = _shortest_jerk_limited_stop(T, dt, speed0, decel, accel0, max_jerk)
+        v = v if limited is None else limited
+    dist = np.minimum(np.cumsum(v * dt), s_path[-1])
     keep = np.concatenate([[True], seg > 1e-9])
     sp_, pp = s_path[keep], path[keep]
     return np.stack([np.interp(dist, sp_, pp[:, 0]), np.interp(dist, sp_, pp[:, 1])], 1)
+
+
+def warm_up() -> None:
+    """Load the linear-programme solver (the first scipy.optimize import takes ~0.5 s) outside timed plans."""
+    _shortest_jerk_limited_stop(2, 0.5, 1.0, 6.0, 0.0, 10.0)

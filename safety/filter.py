@@ -25,6 +25,7 @@ from safety.backend import BACKENDS, Backend, make_backend
 from safety.check import Verification, verify
 from safety.config import FilterConfig
 from safety.fallback import braking_plan
+from safety.fallback import warm_up as fallback_warm_up
 from safety.input import FilterInput
 from safety.kinematics import kinematic_violations
 from safety.poses import trajectory
@@ -144,6 +145,7 @@ class SafetyFilter:
         T = max(1, min(int(horizon), WARM_UP_MAX_HORIZON))
         for n_agents, near in WARM_UP_SCENES:
             self.filter(random_scene(rng, n_agents, 20, T=T, dt=dt, token="warm-up", near_fraction=near))
+        fallback_warm_up()  # the braking profile's linear programme (safety.fallback), where a stop needs it
         return 1e3 * (time.perf_counter() - start)
 
     def _result(self, inp, status, plan, v: Verification, raw_v: Verification, iterations, message, start

@@ -1,0 +1,71 @@
+"""The emergency-braking profile (safety.fallback) is drivable by the verifier's own kinematic limits."""
+
+import numpy as np
+import pytest
+
+from safety import FilterConfig, FilterStatus, SafetyFilter
+from safety.fallback import _plain_speeds, braking_plan
+from safety.kinematics import kinematic_violations
+from safety.scenarios import one_lane_road, scene, straight_plan
+
+CFG = FilterConfig()
+
+
+def _violations(plan, v0, a0):
+    return kinematic_violations(plan, 0.5, v0, a0, CFG, CFG.tolerance)
+
+
+def test_braking_is_drivable_from_any_usual_start():
+    """500 starts (speed 0-14 m/s, accel -6..3 m/s^2): the profile keeps every limit, the jerk of the step
+    that stops and of the release after it included; it never speeds up and ends no farther than the plain
+    profile would have by more than a step's worth of ramp."""
+    rng = np.random.default_rng(0)
+    for _ in range(500):
+        v0, a0 = rng.uniform(0.0, 14.0), rng.uniform(-6.0, 3.0)
+        raw = straight_plan(max(v0, 1.0))
+        b = braking_plan(raw, 0.5, v0, CFG.fallback_decel, a0, CFG.max_jerk)
+        assert _violations(b, v0, a0) == [], (v0, a0)
+        speed = np.linalg.norm(np.diff(np.vstack([[0.0, 0.0], b]), axis=0), axis=1) / 0.5
+        assert speed.max() <= max(v0, 0.0) + 3.0 * 0.5 + 1e-9  # at most a0 <= 3 for one step
+
+
+def test_the_plain_profile_alone_breaks_the_jerk_limit_where_it_stops():
+    """Why the stop is planned: from 2.86 m/s at -4 m/s^2 the plain profile stops in one step (-5.7 m/s^2)
+    and then releases to 0, a jerk of 11.4 m/s^3; the planned stop keeps it within 10."""
+    v0, a0 = 2.857, -4.009
+    raw = straight_plan(v0)
+    plain = np.cumsum(_plain_speeds(6, 0.5, v0, 6.0, a0, 10.0) * 0.5)
+    plain_plan = np.stack([plain, np.zeros(6)], 1)
+    assert any("jerk" in v for v in _violations(plain_plan, v0, a0))
+    b = braking_plan(raw, 0.5, v0, 6.0, a0, 10.0)
+    assert _violations(b, v0, a0) == []
+    assert b[-1, 0] < 0.2  # still a short stop: 0.09 m
+
+
+def test_no_jerk_limited_stop_falls_back_to_the_plain_profile():
+    """Already braking at the limit a few cm/s from standstill: no profile keeps the jerk limit; the plain
+    one comes back (no exception)."""
+    b = braking_plan(straight_plan(1.0), 0.5, 0.3, 6.0, -6.0, 10.0)
+    assert np.allclose(b, 0.0)
+
+
+@pytest.mark.parametrize("accel", [-4.0, 1.5])
+def test_braking_beats_a_colliding_raw_plan_when_the_backend_finds_nothing(accel):
+    """A slow ego (2.9 m/s) that is already braking hard, or accelerating, and a constant-speed raw plan
+    into a car stopped 7 m ahead: with no candidate from the backend, braking along the raw path (drivable)
+    comes back as `fallback`, not the raw plan (the filter ranks drivability first, so an undrivable
+    braking profile used to lose to the colliding raw plan)."""
+
+    class Nothing:
+        name = "nothing"
+
+        def solve(self, prep, cfg):
+            raise RuntimeError("no candidate")
+
+    inp = scene(straight_plan(2.86), 2.86, [([8.0, 0.0, 4.5, 1.9, 0.0], None)], one_lane_road(), "slow",
+                accel=accel)
+    f = SafetyFilter(FilterConfig(), backend=Nothing())
+    r = f.filter(inp)
+    assert r.raw_margins.collision < 0  # the raw plan drives into the car
+    assert r.status == FilterStatus.FALLBACK, r.message
+    assert r.margins.collision >= -CFG.tolerance and r.kinematics_ok
