@@ -17,8 +17,8 @@ def _violations(plan, v0, a0):
 
 def test_braking_is_drivable_from_any_usual_start():
     """500 starts (speed 0-14 m/s, accel -6..3 m/s^2): the profile keeps every limit, the jerk of the step
-    that stops and of the release after it included; it never speeds up and ends no farther than the plain
-    profile would have by more than a step's worth of ramp."""
+    that stops and of the release after it included; it is never faster than the ego's speed plus one step
+    at the largest starting accel."""
     rng = np.random.default_rng(0)
     for _ in range(500):
         v0, a0 = rng.uniform(0.0, 14.0), rng.uniform(-6.0, 3.0)
