@@ -77,6 +77,9 @@ class FilterConfig:
 
     # --- fallback ------------------------------------------------------------------------------------
     fallback_decel: float = 6.0  # [m/s^2] emergency braking along the raw path
+    # a plan over a kinematic limit by at most this fraction of it (10.1 m/s^3 against 10) still ranks
+    # before any plan whose real footprint collides (safety.filter); beyond it drivability ranks first
+    collision_over_kinematics: float = 0.1
 
     def __post_init__(self) -> None:
         if self.backend not in ("qp", "nlp"):
@@ -91,6 +94,8 @@ class FilterConfig:
             raise ValueError(f"filter.barrier_rate must be in [0, 1), got {self.barrier_rate}")
         if self.min_accel >= 0 or self.max_accel <= 0:
             raise ValueError("filter.min_accel must be < 0 < filter.max_accel")
+        if self.collision_over_kinematics < 0:
+            raise ValueError(f"filter.collision_over_kinematics must be >= 0, got {self.collision_over_kinematics}")
         if self.resample_spacing <= 0:
             raise ValueError("filter.resample_spacing must be > 0")
         if any(w < 0 for w in self.step_weights):

@@ -4,12 +4,15 @@ For one plan:
 1. invalid input (NaN, shapes, absurd numbers) -> `invalid_input`, the raw plan, a message naming the field;
 2. the raw plan passes the verifier -> `unchanged`, bit for bit;
 3. the backend solves; its plan passes the verifier (safety.check) -> `solved`;
-4. otherwise the minimum-violation plan among the backend's candidates and a jerk-limited emergency
-   braking profile along the raw path, ranked by (kinematic limits broken, summed constraint shortfall with
-   a real-footprint overlap counted 10x): a backend candidate -> `relaxed`, the braking profile (or a
-   failed solver) -> `fallback`; where the raw plan itself ranks best, it is returned unchanged as
-   `relaxed` (intervened = False): the filter never makes a plan worse than its input. (A candidate that
-   breaks a kinematic limit while the raw plan is drivable can do neither: only a message verifies it.)
+4. otherwise the minimum-violation plan among the raw plan, the backend's candidates and a jerk-limited
+   emergency braking profile along the raw path, ranked by (kinematic limits broken, summed constraint
+   shortfall with a real-footprint overlap counted 10x); where that plan's real footprint collides, the
+   best of those that do not and break no kinematic limit by more than `collision_over_kinematics` of it,
+   if any. A backend candidate -> `relaxed`, the braking profile (or a failed solver) -> `fallback`; the
+   raw plan itself is returned unchanged as `relaxed` (intervened = False): the filter never makes a plan
+   worse than its input. (A candidate that breaks a kinematic limit while the raw plan is drivable can
+   win only where the raw plan collides and the candidate is nearly drivable; otherwise only a message
+   verifies it.)
 Never raises: an unexpected error inside a backend also ends in `fallback`, with its message.
 """
 
@@ -27,7 +30,7 @@ from safety.config import FilterConfig
 from safety.fallback import braking_plan
 from safety.fallback import warm_up as fallback_warm_up
 from safety.input import FilterInput
-from safety.kinematics import kinematic_violations
+from safety.kinematics import kinematic_excess, kinematic_violations
 from safety.poses import trajectory
 from safety.prepare import prepare
 from safety.result import FilterResult, FilterStatus, Margins
@@ -80,10 +83,12 @@ class SafetyFilter:
                                 raw_v.kinematics_ok, "")
         iterations, note = 0, ""
         candidates: list[tuple[np.ndarray, Verification]] = []
-        # where the raw plan is drivable, a candidate that breaks a kinematic limit can neither pass nor
-        # outrank it: its full verification waits until a message needs its failures (see below)
+        # a candidate that breaks a kinematic limit cannot pass, and where the raw plan is drivable it can
+        # win only where the raw plan collides and it is nearly drivable (the choice below): otherwise its
+        # full verification waits until a message needs its failures
         undrivable: list[np.ndarray] = []
         defer = cfg.kinematics and raw_v.kinematics_ok
+        raw_collides = self._collides(raw_v)
         try:
             prep = prepare(inp, cfg, tracks)
             out = self.backend.solve(prep, cfg)
@@ -94,7 +99,7 @@ class SafetyFilter:
                     if np.all(np.isfinite(plan)):
                         kin = kinematic_violations(plan, inp.dt, inp.ego.speed, inp.ego.accel, cfg,
                                                    cfg.tolerance) if defer else None
-                        if kin:
+                        if kin and (not raw_collides or self._far_from_drivable(inp, plan)):
                             undrivable.append(plan)
                             continue
                         v = verify(inp, plan, cfg, tracks, kin)
@@ -105,29 +110,51 @@ class SafetyFilter:
             note = f"{type(e).__name__}: {e}"
         brake = braking_plan(raw, inp.dt, inp.ego.speed, cfg.fallback_decel, inp.ego.accel, cfg.max_jerk)
         brake_v = verify(inp, brake, cfg, tracks)
-        # the minimum-violation drivable plan: kinematics first, then the summed constraint shortfall
-        rank = lambda c: (cfg.kinematics and not c[1].kinematics_ok, c[1].shortfall)  # noqa: E731
-        best = min(candidates, key=rank, default=None)
-        if best is None and undrivable and rank((brake, brake_v)) < rank((raw, raw_v)):
+        if not candidates and undrivable and self._rank(brake_v) < self._rank(raw_v):
             # braking is returned and its message names the best plan found: only undrivable ones were
             try:
                 candidates = [(plan, verify(inp, plan, cfg, tracks)) for plan in undrivable]
-                best = min(candidates, key=rank)
             except Exception as e:  # never raise
                 note = f"{type(e).__name__}: {e}"
-        if rank((raw, raw_v)) <= min(rank((brake, brake_v)), rank(best) if best else (True, np.inf)):
-            # never worse than the input: nothing found violates less than the raw plan itself
+        # on ties the raw plan, then the earliest candidate, then braking
+        options = [(raw, raw_v), *candidates, (brake, brake_v)]
+        pick = min(options, key=lambda o: self._rank(o[1]))
+        why = ""
+        if self._collides(pick[1]):
+            free = [o for o in options if not self._collides(o[1]) and not self._far_from_drivable(inp, *o)]
+            if free:
+                why = "the minimum-violation plan collides: " + "; ".join(pick[1].failures)
+                pick = min(free, key=lambda o: self._rank(o[1]))
+        plan, v = pick
+        if plan is raw:  # never worse than the input: nothing found violates less than the raw plan itself
             return FilterResult(inp.token, self.backend.name, FilterStatus.RELAXED, trajectory(inp.plan, inp.dt),
                                 False, 1e3 * (time.perf_counter() - start), iterations, raw_v.margins,
                                 raw_v.margins, raw_v.kinematics_ok,
                                 "no plan found violates less than the raw plan: " + "; ".join(raw_v.failures))
-        if best is None or rank((brake, brake_v)) < rank(best):
-            why = note or "no candidate plan"
-            if best is not None:
-                why = "braking violates less than the best plan found: " + "; ".join(best[1].failures)
+        if plan is brake:
+            if not why:
+                why = note or "no candidate plan"
+                if candidates:
+                    best = min(candidates, key=lambda o: self._rank(o[1]))
+                    why = "braking violates less than the best plan found: " + "; ".join(best[1].failures)
             return self._result(inp, FilterStatus.FALLBACK, brake, brake_v, raw_v, iterations, why, start)
-        return self._result(inp, FilterStatus.RELAXED, best[0], best[1], raw_v, iterations,
-                            "; ".join(best[1].failures), start)
+        return self._result(inp, FilterStatus.RELAXED, plan, v, raw_v, iterations, "; ".join(v.failures), start)
+
+    def _rank(self, v: Verification) -> tuple[bool, float]:
+        """Lower ranks better: (a kinematic limit broken, summed constraint shortfall)."""
+        return (self.config.kinematics and not v.kinematics_ok, v.shortfall)
+
+    def _collides(self, v: Verification) -> bool:
+        """The real (uninflated) footprint overlaps an agent after t0 (where agents are checked)."""
+        return self.config.agents and v.margins.collision < -self.config.tolerance
+
+    def _far_from_drivable(self, inp: FilterInput, plan: np.ndarray, v: Verification | None = None) -> bool:
+        """Over a kinematic limit by more than `collision_over_kinematics` of it (`v`: its verification)."""
+        cfg = self.config
+        if not cfg.kinematics or (v is not None and v.kinematics_ok):
+            return False
+        return kinematic_excess(plan, inp.dt, inp.ego.speed, inp.ego.accel, cfg, cfg.tolerance) \
+            > cfg.collision_over_kinematics
 
     def warm_up(self, horizon: int = 6, dt: float = 0.5) -> float:
         """Load the compiled code and build the usual problem structures before plans are timed.

@@ -9,6 +9,7 @@ shorter than STATIONARY per step is standstill jitter (real logs), not reversing
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,22 +60,35 @@ def profile(plan: np.ndarray, dt: float, speed0: float, accel0: float = 0.0) -> 
                                     float(accel0), float(STATIONARY), float(MIN_ARC)))
 
 
+def _limits(p: Profile, cfg) -> list[tuple[float, float, str]]:
+    """(worst value beyond the limit, the limit's size, message) for every limit but reversing."""
+    v, a_max, a_min = p.speed.max(), p.accel.max(), p.accel.min()
+    j, k, lat = np.abs(p.jerk).max(), p.curvature.max(), p.lat_accel.max()
+    return [(v - cfg.max_speed, cfg.max_speed, f"speed {v:.2f} > {cfg.max_speed} m/s"),
+            (a_max - cfg.max_accel, cfg.max_accel, f"accel {a_max:.2f} > {cfg.max_accel} m/s^2"),
+            (cfg.min_accel - a_min, -cfg.min_accel, f"accel {a_min:.2f} < {cfg.min_accel} m/s^2"),
+            (j - cfg.max_jerk, cfg.max_jerk, f"|jerk| {j:.2f} > {cfg.max_jerk} m/s^3"),
+            (k - cfg.max_curvature, cfg.max_curvature, f"curvature {k:.3f} > {cfg.max_curvature} 1/m"),
+            (lat - cfg.max_lat_accel, cfg.max_lat_accel, f"lateral accel {lat:.2f} > {cfg.max_lat_accel} m/s^2")]
+
+
+def _reversing(p: Profile, tol: float) -> bool:
+    return bool((p.progress < -max(tol, STATIONARY)).any())  # standstill jitter below STATIONARY is not reversing
+
+
 def kinematic_violations(plan: np.ndarray, dt: float, speed0: float, accel0: float, cfg, tol: float) -> list[str]:
     """Names of the limits the plan breaks (empty = kinematically feasible). `cfg`: a FilterConfig."""
     p = profile(plan, dt, speed0, accel0)
-    out = []
-    if (p.speed > cfg.max_speed + tol).any():
-        out.append(f"speed {p.speed.max():.2f} > {cfg.max_speed} m/s")
-    if (p.accel > cfg.max_accel + tol).any():
-        out.append(f"accel {p.accel.max():.2f} > {cfg.max_accel} m/s^2")
-    if (p.accel < cfg.min_accel - tol).any():
-        out.append(f"accel {p.accel.min():.2f} < {cfg.min_accel} m/s^2")
-    if (np.abs(p.jerk) > cfg.max_jerk + tol).any():
-        out.append(f"|jerk| {np.abs(p.jerk).max():.2f} > {cfg.max_jerk} m/s^3")
-    if (p.curvature > cfg.max_curvature + tol).any():
-        out.append(f"curvature {p.curvature.max():.3f} > {cfg.max_curvature} 1/m")
-    if (p.lat_accel > cfg.max_lat_accel + tol).any():
-        out.append(f"lateral accel {p.lat_accel.max():.2f} > {cfg.max_lat_accel} m/s^2")
-    if (p.progress < -max(tol, STATIONARY)).any():  # standstill jitter below STATIONARY is not reversing
+    out = [msg for over, _, msg in _limits(p, cfg) if over > tol]
+    if _reversing(p, tol):
         out.append("reversing")
     return out
+
+
+def kinematic_excess(plan: np.ndarray, dt: float, speed0: float, accel0: float, cfg, tol: float) -> float:
+    """The largest excess over a kinematic limit as a fraction of that limit (0 where every limit holds
+    within `tol`; inf for reversing): how far from drivable a plan is, for ranking plans that break one."""
+    p = profile(plan, dt, speed0, accel0)
+    if _reversing(p, tol):
+        return math.inf
+    return max([over / max(size, 1e-9) for over, size, _ in _limits(p, cfg) if over > tol], default=0.0)
