@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from safety import FilterConfig, FilterStatus, SafetyFilter
-from safety.fallback import _plain_speeds, braking_plan
+from safety.fallback import _jerk_ok, _plain_speeds, _shortest_jerk_limited_stop, braking_plan
 from safety.kinematics import kinematic_violations
 from safety.scenarios import one_lane_road, scene, straight_plan
 
@@ -69,3 +69,22 @@ def test_braking_beats_a_colliding_raw_plan_when_the_backend_finds_nothing(accel
     assert r.raw_margins.collision < 0  # the raw plan drives into the car
     assert r.status == FilterStatus.FALLBACK, r.message
     assert r.margins.collision >= -CFG.tolerance and r.kinematics_ok
+
+
+def test_braking_along_a_curve_is_drivable():
+    """On a curved raw path the steps' chords are shorter than their arcs, and the verifier measures chords:
+    placed by arc length, 98 of these 300 profiles broke the deceleration or jerk limit (-6.001 m/s^2);
+    placed by chord, none does, and every step's chord is its planned distance."""
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        radius, v0, a0 = rng.uniform(8.0, 80.0), rng.uniform(2.0, 16.0), rng.uniform(-3.0, 2.0)
+        theta = v0 * 0.5 * np.arange(1, 7) / radius
+        raw = np.stack([radius * np.sin(theta), radius * (1 - np.cos(theta))], 1)
+        b = braking_plan(raw, 0.5, v0, CFG.fallback_decel, a0, CFG.max_jerk)
+        bad = [v for v in _violations(b, v0, a0) if not v.startswith(("curvature", "lateral"))]
+        assert bad == [], (radius, v0, a0, bad)
+        chords = np.linalg.norm(np.diff(np.vstack([[0.0, 0.0], b]), axis=0), axis=1)
+        speeds = _plain_speeds(6, 0.5, v0, CFG.fallback_decel, a0, CFG.max_jerk)
+        if not _jerk_ok(speeds, 0.5, v0, a0, CFG.max_jerk):
+            speeds = _shortest_jerk_limited_stop(6, 0.5, v0, CFG.fallback_decel, a0, CFG.max_jerk)
+        assert np.allclose(chords, speeds * 0.5, atol=1e-6)
