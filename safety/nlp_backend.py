@@ -3,7 +3,7 @@
 Same rows as the QP (safety.linearize: separating directions, offsets, divider cones, chosen around the
 current iterate), but the ego pose is exact: the heading u_t = (dp_t + delta u_ref) / |...| turns the
 footprint and moves its centre with the plan (delta = 0.1 m keeps it defined while stopped, where it
-follows the reference heading), speeds are |dp_t| / dt, heading changes are atan2 of consecutive headings,
+follows the reference heading, and a hard row keeps a step from cancelling it), speeds are |dp_t| / dt, heading changes are atan2 of consecutive headings,
 curvature and lateral acceleration are bounded on the exact arc. Every row has a slack priced at
 `slack_weight`. Separation rows more than FAR_ROW clear at the warm start are left out of a round, and
 the others packed into the first row slots of their pose (`pack_rows`), so the NLP is only as large as
@@ -30,6 +30,11 @@ DELTA = 0.1  # [m] heading regularisation
 FAR_ROW = 4.0  # [m] separation rows this clear at the warm start are left out of the IPOPT round
 EPS = 1e-6  # [m^2] regularises the norms (the heading, the segment length)
 ABS_EPS = 1e-4  # smooths |x| in the rotated footprint's half extent (over by at most 1% of a half size)
+# hard rows dp_t . u_ref,t >= -HEADING_FLOOR * DELTA keep |dp_t + DELTA u_ref,t| >= (1 - HEADING_FLOOR) DELTA:
+# a step 0.1 m back along the reference heading would otherwise zero the heading, shrink the rotated
+# footprint to a point and free every separation row (IPOPT found it: 14 of 17 calls that hit the
+# iteration limit ended there)
+HEADING_FLOOR = 0.5
 
 
 def _sabs(x):
@@ -98,7 +103,8 @@ class _NLP:
                     cfg.max_lat_accel * arc - vbar**2 * dth, cfg.max_lat_accel * arc + vbar**2 * dth]
         self.n_kin = len(kin)
         g = g + kin
-        self.m = len(g)
+        self.m = len(g)  # rows with a slack each
+        hard = [ca.dot(uref[t, :].T, dp[t]) for t in range(T)]  # >= -HEADING_FLOOR * DELTA, no slack
         s = ca.SX.sym("s", self.m)
         H = cost_matrix(T, cfg)
         e = z - raw
@@ -110,7 +116,8 @@ class _NLP:
                 "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-4,
                 "ipopt.mumps_permuting_scaling": 0}  # MUMPS's automatic MC64 pass: ~30% of IPOPT's time here
         self.solver = ca.nlpsol("safety_nlp", "ipopt",
-                                {"x": ca.vertcat(z, s), "p": params, "f": f, "g": ca.vertcat(*g) + s}, opts)
+                                {"x": ca.vertcat(z, s), "p": params, "f": f,
+                                 "g": ca.vertcat(ca.vertcat(*g) + s, *hard)}, opts)
 
     def params(self, raw, rows, inp) -> np.ndarray:
         return np.concatenate([raw.reshape(-1), rows.sep_a.reshape(-1, order="F"), rows.sep_o, rows.sep_hl,
@@ -195,7 +202,7 @@ class NLPBackend:
             sep_on = rows.sep_on
             on = np.concatenate([sep_on, rows.dir_on, rows.dir_on, np.full(nlp.n_kin, cfg.kinematics)])
             buf = np.concatenate([np.full(nlp.R, 0.0), np.zeros(2 * nlp.D), np.full(nlp.n_kin, cfg.solver_buffer)])
-            lbg = np.where(on, buf, -np.inf)
+            lbg = np.concatenate([np.where(on, buf, -np.inf), np.full(T, -HEADING_FLOOR * DELTA)])
             s0 = np.where(on, np.maximum(buf - g0, 0.0), 0.0)
             x0 = np.concatenate([plan.reshape(-1), s0])
             lbx = np.concatenate([np.full(2 * T, -np.inf), np.zeros(nlp.m)])
