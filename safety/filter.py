@@ -127,18 +127,21 @@ class SafetyFilter:
                 pick = min(free, key=lambda o: self._rank(o[1]))
         plan, v = pick
         if plan is raw:  # never worse than the input: nothing found violates less than the raw plan itself
+            why = why + "; the raw plan does not: " if why else "no plan found violates less than the raw plan: "
             return FilterResult(inp.token, self.backend.name, FilterStatus.RELAXED, trajectory(inp.plan, inp.dt),
                                 False, 1e3 * (time.perf_counter() - start), iterations, raw_v.margins,
-                                raw_v.margins, raw_v.kinematics_ok,
-                                "no plan found violates less than the raw plan: " + "; ".join(raw_v.failures))
+                                raw_v.margins, raw_v.kinematics_ok, why + "; ".join(raw_v.failures))
         if plan is brake:
-            if not why:
+            if why:
+                why += "; braking does not"
+            else:
                 why = note or "no candidate plan"
                 if candidates:
                     best = min(candidates, key=lambda o: self._rank(o[1]))
                     why = "braking violates less than the best plan found: " + "; ".join(best[1].failures)
             return self._result(inp, FilterStatus.FALLBACK, brake, brake_v, raw_v, iterations, why, start)
-        return self._result(inp, FilterStatus.RELAXED, plan, v, raw_v, iterations, "; ".join(v.failures), start)
+        why = why + "; the returned plan does not: " if why else ""
+        return self._result(inp, FilterStatus.RELAXED, plan, v, raw_v, iterations, why + "; ".join(v.failures), start)
 
     def _rank(self, v: Verification) -> tuple[bool, float]:
         """Lower ranks better: (a kinematic limit broken, summed constraint shortfall)."""

@@ -57,7 +57,7 @@ def test_a_nearly_drivable_plan_that_does_not_collide_beats_braking_that_does(ac
     if status == FilterStatus.RELAXED:
         assert np.allclose(r.trajectory[:, :2], SWERVE)
         assert r.margins.collision > 0.5 and not r.kinematics_ok
-        assert "jerk" in r.message
+        assert r.message.startswith("the minimum-violation plan collides") and "jerk" in r.message
     else:
         assert r.margins.collision < -1.0 and r.kinematics_ok  # braking: drivable, run into from behind
 
