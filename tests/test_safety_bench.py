@@ -21,6 +21,8 @@ def test_bench_filter_tiny(tmp_path, capsys):
     for c in report["cases"]:
         assert c["plans"] == 3 and sum(c["status"].values()) == 3 and c["median_ms"] > 0
         assert set(c["median_ms_by_status"]) == set(c["status"]) and all(v > 0 for v in c["median_ms_by_status"].values())
+        assert 0.0 <= c["collision_rate"] <= 1.0 and 0.0 <= c["raw_collision_rate"] <= 1.0
+    assert report["cases"][0]["collision_rate"] == report["cases"][0]["raw_collision_rate"] == 0.0  # no agents
     tp = report["throughput"]["qp"]
     assert tp["plans"] == 6 and tp["workers"] == 2 and tp["identical_results"] and tp["seconds_workers"] > 0
     assert len(report["sweep"]["qp (random scenes)"]) == 7

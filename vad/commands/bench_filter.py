@@ -6,8 +6,9 @@
 For every (agents, map elements) case: random scenes (safety.random_scene, a fraction `--near` of the
 agents close to the plan, the rest anywhere in the 60 m x 30 m perception range), the wall time of the
 whole filter call per plan (median / p99, all plans and the plans that needed the filter), status counts, the
-feasibility rate (unchanged or solved), the solver iterations, and the ratio to a bare OSQP solve of the
-same size (the solver's own floor). The first call per case, which builds the problem structures, is
+feasibility rate (unchanged or solved), the share of returned and of raw plans whose real footprint hits an
+agent after t0 (`collision_rate`, `raw_collision_rate`), the solver iterations, and the ratio to a bare OSQP
+solve of the same size (the solver's own floor). The first call per case, which builds the problem structures, is
 reported apart (build_ms). A threshold sweep (agent and boundary margins scaled) shows the
 safety-vs-deviation trade-off as a curve (printed, and a PNG): the mean L2 deviation against the share of
 plans that fail the paper's thresholds (with the t0 rule) and the real-footprint collision rate. With
@@ -110,6 +111,9 @@ def _summary(results, l2=None, cpu=None) -> dict:
            "median_ms_by_status": {k: _percentile([r.solve_ms for r in results if r.status.value == k], 50)
                                    for k in sorted(status)},
            "feasible_rate": (status["unchanged"] + status["solved"]) / max(len(results), 1),
+           # the plans whose real (uninflated) footprint overlaps an agent after t0: returned and raw
+           "collision_rate": float(np.mean([r.margins.collision < 0 for r in results] or [0.0])),
+           "raw_collision_rate": float(np.mean([r.raw_margins.collision < 0 for r in results] or [0.0])),
            "solved_rate_intervened": status["solved"] / max(len(inter), 1),
            "iterations_median": float(np.median([r.iterations for r in results if r.iterations] or [0]))}
     if cpu is not None:
@@ -268,8 +272,9 @@ def run(args: argparse.Namespace) -> int:
     report: dict = {"config": dataclasses.asdict(base), "cases": []}
     every_scene = []
     print(f"{'agents':>6} {'map':>4} {'backend':>7} {'med ms':>7} {'p99 ms':>7} {'med* ms':>8} {'p99* ms':>8} "
-          f"{'cpu ms':>6} {'cpu* ms':>7} {'feas':>5} {'solved*':>7} {'iters':>5} {'osqp ms':>7} {'ratio':>6}  status"
-          "   (* = plans the filter had to solve; ms = wall, cpu = process CPU time; status: count@median ms)")
+          f"{'cpu ms':>6} {'cpu* ms':>7} {'feas':>5} {'solved*':>7} {'coll %':>7} {'iters':>5} {'osqp ms':>7} "
+          f"{'ratio':>6}  status   (* = plans the filter had to solve; ms = wall, cpu = process CPU time; coll %: "
+          "returned / raw plans whose real footprint hits an agent; status: count@median ms)")
     for na in agent_counts:
         for nm in map_counts:
             rng = np.random.default_rng(args.seed + 1000 * na + nm)
@@ -292,7 +297,9 @@ def run(args: argparse.Namespace) -> int:
                 print(f"{na:>6} {nm:>4} {b:>7} {s['median_ms']:7.2f} {s['p99_ms']:7.2f} "
                       f"{s['median_ms_intervened']:8.2f} {s['p99_ms_intervened']:8.2f} {s['median_cpu_ms']:6.1f} "
                       f"{s['median_cpu_ms_intervened']:7.1f} {s['feasible_rate']:5.2f} "
-                      f"{s['solved_rate_intervened']:7.2f} {s['iterations_median']:5.0f} {bare:7.3f} "
+                      f"{s['solved_rate_intervened']:7.2f} "
+                      f"{100 * s['collision_rate']:3.0f}/{100 * s['raw_collision_rate']:<3.0f} "
+                      f"{s['iterations_median']:5.0f} {bare:7.3f} "
                       f"{s['ratio_to_bare_osqp']:6.1f}  {st}", flush=True)
     if args.workers > 1 and every_scene:
         report["throughput"] = {}
@@ -326,7 +333,8 @@ def run(args: argparse.Namespace) -> int:
             s = _summary(res, _l2(res, real_inputs), cpu)
             report["real"][b] = s
             print(f"  {b}: status {s['status']}, L2 to expert {s['l2_to_expert_m']:.3f} m "
-                  f"(intervened plans {s['l2_to_expert_intervened_m']:.3f} m), median {s['median_ms']:.2f} ms, "
+                  f"(intervened plans {s['l2_to_expert_intervened_m']:.3f} m), real footprint hits an agent "
+                  f"{100 * s['collision_rate']:.1f}% (raw {100 * s['raw_collision_rate']:.1f}%), median {s['median_ms']:.2f} ms, "
                   f"p99 {s['p99_ms']:.2f} ms (CPU median {s['median_cpu_ms']:.2f} ms); median ms by status "
                   + ", ".join(f"{k} {v:.3g}" for k, v in s["median_ms_by_status"].items()))
     if not args.no_sweep:
