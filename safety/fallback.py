@@ -13,10 +13,11 @@ driven subject to v_t >= 0, a_t >= -decel and |a_t - a_{t-1}| <= max_jerk dt. Wh
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 CHORD_TOL = 1e-9  # [m] a waypoint's chord from the one before matches the step's distance to this
-CHORD_ITERATIONS = 8
 
 
 def _plain_speeds(T: int, dt: float, speed0: float, decel: float, accel0: float, max_jerk: float) -> np.ndarray:
@@ -80,18 +81,43 @@ def braking_plan(plan: np.ndarray, dt: float, speed0: float, decel: float, accel
     if np.all(np.abs(chord - step) <= CHORD_TOL):
         return out
     # where the path bends within a step the chord is shorter than the arc, and the verifier measures
-    # chords: each waypoint moves on along the path until its chord from the one before is the step's
-    # distance (a chord grows about as fast as the arc, so a few corrections suffice)
-    prev, s_prev = np.zeros(2), 0.0
-    for t in range(T):
-        s = min(s_prev + step[t], s_path[-1])
-        for _ in range(CHORD_ITERATIONS):
-            gap = step[t] - np.linalg.norm(at(s) - prev)
-            if gap <= CHORD_TOL or s >= s_path[-1]:
-                break
-            s = min(s + gap, s_path[-1])
-        out[t] = at(s)
-        prev, s_prev = out[t], s
+    # chords: each waypoint goes where the circle of its step's distance around the one before first
+    # meets the path ahead
+    return _chord_walk(pp, step)
+
+
+def _chord_walk(path: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """(T, 2) [m] points on the polyline `path` (K, 2) from path[0] on, each `steps[t]` [m] in a straight
+    line from the one before and ahead of it along the path; at the path's end they stay there."""
+    out = np.empty((len(steps), 2))
+    pts = path.tolist()
+    px, py = pts[0]
+    k, lam = 0, 0.0  # the point before: at fraction lam of segment k
+    for t, d in enumerate(steps.tolist()):
+        (ax, ay), (bx, by) = pts[k] if k < len(pts) - 1 else pts[-1], pts[min(k + 1, len(pts) - 1)]
+        length = math.hypot(bx - ax, by - ay)
+        if d <= CHORD_TOL or k >= len(pts) - 1:
+            pass  # standing, or at the path's end
+        elif lam + d / length <= 1.0:  # still on the segment of the point before: a straight step
+            lam += d / length
+            px, py = ax + lam * (bx - ax), ay + lam * (by - ay)
+        else:
+            # on a later segment, whose start lies within d of the point before: the distance from it
+            # grows past d at the larger root of |A + mu (B - A) - p|^2 = d^2
+            k, lam = k + 1, 0.0
+            while k < len(pts) - 1:
+                (ax, ay), (bx, by) = pts[k], pts[k + 1]
+                ex, ey, fx, fy = bx - ax, by - ay, ax - px, ay - py
+                qa, qb, qc = ex * ex + ey * ey, 2.0 * (ex * fx + ey * fy), fx * fx + fy * fy - d * d
+                mu = (-qb + math.sqrt(max(qb * qb - 4.0 * qa * qc, 0.0))) / (2.0 * qa)
+                if mu <= 1.0:
+                    lam = max(mu, 0.0)
+                    px, py = ax + lam * ex, ay + lam * ey
+                    break
+                k += 1
+            else:
+                px, py = pts[-1]
+        out[t] = px, py
     return out
 
 
