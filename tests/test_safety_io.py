@@ -112,7 +112,12 @@ def test_vad_filter_command(tmp_path, flag, capsys):
     status = {r["token"]: r["status"] for r in rows}
     assert status["free_road"] == "unchanged" and status["stopped_vehicle"] == "solved"
     assert status["broken"] == "invalid_input" and status["nan"] == "invalid_input"
-    assert "invalid_input 3" in capsys.readouterr().out
+    said = capsys.readouterr().out
+    assert "invalid_input 3" in said
+    hits = [sum(1 for r in rows if r[k]["collision"] is not None and r[k]["collision"] < 0)
+            for k in ("margins", "raw_margins")]
+    assert hits[1] > 0  # the stopped vehicle and the cut-in drive into a car
+    assert f"the real footprint hits an agent in {hits[0]} returned plans ({hits[1]} raw)" in said
 
 
 def test_vad_filter_bad_config_key(tmp_path):

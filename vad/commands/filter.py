@@ -7,7 +7,8 @@
 `solve_ms` is its own call's wall time inside its worker). Each process first warms its filter up
 (`SafetyFilter.warm_up`, a few built-in scenes at the first scene's horizon: the compiled code loaded, the
 usual problem structures built), so that `solve_ms` is the per-plan latency of a running filter; the
-summary line gives the warm-up's time. `--no-warm-up` times the first plan cold instead.
+summary line gives the warm-up's time, the status counts and how many returned and raw plans the real
+footprint hits an agent in. `--no-warm-up` times the first plan cold instead.
 
 A line that cannot be parsed becomes an `invalid_input` line with the reason (file, line, field); nothing is
 dropped. The output is written under a temporary name and renamed when complete.
@@ -57,6 +58,7 @@ def run(args: argparse.Namespace) -> int:
         return 2
     filt = SafetyFilter(cfg)
     counts: Counter = Counter()
+    hits: Counter = Counter()  # plans whose real footprint hits an agent after t0 (returned, raw)
     nan = Margins(*(4 * [float("nan")]))
 
     warmed: list[str] = []  # what the summary line says of the warm-up, once it has happened
@@ -85,6 +87,8 @@ def run(args: argparse.Namespace) -> int:
                     warmed.append(f"warm-up {ms / 1e3:.1f} s, not in solve_ms")
                 r = filt.filter(line.scene) if solved is None else next(solved)
             counts[r.status.value] += 1
+            hits["returned"] += r.margins.collision < 0  # NaN (invalid input) counts as neither
+            hits["raw"] += r.raw_margins.collision < 0
             yield result_to_json(r)
 
     try:
@@ -93,5 +97,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"vad filter: {path}: {e}", file=sys.stderr)
         return 2
     summary = ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
-    print(f"vad filter: {n} plans -> {args.out} ({summary})" + "".join(f"; {w}" for w in warmed))
+    print(f"vad filter: {n} plans -> {args.out} ({summary}); the real footprint hits an agent in "
+          f"{hits['returned']} returned plans ({hits['raw']} raw)" + "".join(f"; {w}" for w in warmed))
     return 0
