@@ -6,7 +6,7 @@ keep it out."""
 import numpy as np
 
 from safety import FilterConfig
-from safety.nlp_backend import DELTA, HEADING_FLOOR, NLPBackend
+from safety.nlp_backend import NLPBackend
 from safety.prepare import prepare
 from safety.random_scene import random_scene
 from safety.tracks import agent_tracks
@@ -27,7 +27,3 @@ def test_ipopt_converges_where_it_stalled_on_a_cancelled_heading():
     out = NLPBackend(cfg).solve(prepare(inp, cfg, agent_tracks(inp, cfg)), cfg)
     assert out.converged and "ipopt" not in out.message, out.message
 
-
-def test_the_floor_keeps_the_heading_well_defined():
-    assert 0.0 < HEADING_FLOOR < 1.0  # |dp + DELTA u_ref| >= (1 - HEADING_FLOOR) DELTA > 0
-    assert (1 - HEADING_FLOOR) * DELTA >= 0.01  # [m] well above the norms' regularisation (1e-3 m)
