@@ -78,7 +78,7 @@ def braking_plan(plan: np.ndarray, dt: float, speed0: float, decel: float, accel
     dist = np.minimum(np.cumsum(step), s_path[-1])
     out = at(dist)
     chord = np.linalg.norm(np.diff(np.vstack([np.zeros((1, 2)), out]), axis=0), axis=1)
-    if np.all(np.abs(chord - step) <= CHORD_TOL):
+    if np.all(np.abs(chord - step) <= CHORD_TOL) or not np.all(np.isfinite(step)):
         return out
     # where the path bends within a step the chord is shorter than the arc, and the verifier measures
     # chords: each waypoint goes where the circle of its step's distance around the one before first

@@ -60,16 +60,20 @@ def profile(plan: np.ndarray, dt: float, speed0: float, accel0: float = 0.0) -> 
                                     float(accel0), float(STATIONARY), float(MIN_ARC)))
 
 
-def _limits(p: Profile, cfg) -> list[tuple[float, float, str]]:
-    """(worst value beyond the limit, the limit's size, message) for every limit but reversing."""
+def _limits(p: Profile, cfg) -> list[tuple[float, float, bool, str]]:
+    """(worst value, limit, upper limit?, message) for every limit but reversing."""
     v, a_max, a_min = p.speed.max(), p.accel.max(), p.accel.min()
     j, k, lat = np.abs(p.jerk).max(), p.curvature.max(), p.lat_accel.max()
-    return [(v - cfg.max_speed, cfg.max_speed, f"speed {v:.2f} > {cfg.max_speed} m/s"),
-            (a_max - cfg.max_accel, cfg.max_accel, f"accel {a_max:.2f} > {cfg.max_accel} m/s^2"),
-            (cfg.min_accel - a_min, -cfg.min_accel, f"accel {a_min:.2f} < {cfg.min_accel} m/s^2"),
-            (j - cfg.max_jerk, cfg.max_jerk, f"|jerk| {j:.2f} > {cfg.max_jerk} m/s^3"),
-            (k - cfg.max_curvature, cfg.max_curvature, f"curvature {k:.3f} > {cfg.max_curvature} 1/m"),
-            (lat - cfg.max_lat_accel, cfg.max_lat_accel, f"lateral accel {lat:.2f} > {cfg.max_lat_accel} m/s^2")]
+    return [(v, cfg.max_speed, True, f"speed {v:.2f} > {cfg.max_speed} m/s"),
+            (a_max, cfg.max_accel, True, f"accel {a_max:.2f} > {cfg.max_accel} m/s^2"),
+            (a_min, cfg.min_accel, False, f"accel {a_min:.2f} < {cfg.min_accel} m/s^2"),
+            (j, cfg.max_jerk, True, f"|jerk| {j:.2f} > {cfg.max_jerk} m/s^3"),
+            (k, cfg.max_curvature, True, f"curvature {k:.3f} > {cfg.max_curvature} 1/m"),
+            (lat, cfg.max_lat_accel, True, f"lateral accel {lat:.2f} > {cfg.max_lat_accel} m/s^2")]
+
+
+def _broken(value: float, limit: float, upper: bool, tol: float) -> bool:
+    return value > limit + tol if upper else value < limit - tol
 
 
 def _reversing(p: Profile, tol: float) -> bool:
@@ -79,7 +83,9 @@ def _reversing(p: Profile, tol: float) -> bool:
 def kinematic_violations(plan: np.ndarray, dt: float, speed0: float, accel0: float, cfg, tol: float) -> list[str]:
     """Names of the limits the plan breaks (empty = kinematically feasible). `cfg`: a FilterConfig."""
     p = profile(plan, dt, speed0, accel0)
-    out = [msg for over, _, msg in _limits(p, cfg) if over > tol]
+    if len(p.speed) == 0:
+        return []
+    out = [msg for value, limit, upper, msg in _limits(p, cfg) if _broken(value, limit, upper, tol)]
     if _reversing(p, tol):
         out.append("reversing")
     return out
@@ -89,6 +95,9 @@ def kinematic_excess(plan: np.ndarray, dt: float, speed0: float, accel0: float, 
     """The largest excess over a kinematic limit as a fraction of that limit (0 where every limit holds
     within `tol`; inf for reversing): how far from drivable a plan is, for ranking plans that break one."""
     p = profile(plan, dt, speed0, accel0)
+    if len(p.speed) == 0:
+        return 0.0
     if _reversing(p, tol):
         return math.inf
-    return max([over / max(size, 1e-9) for over, size, _ in _limits(p, cfg) if over > tol], default=0.0)
+    return max([abs(value - limit) / max(abs(limit), 1e-9) for value, limit, upper, _ in _limits(p, cfg)
+                if _broken(value, limit, upper, tol)], default=0.0)

@@ -31,6 +31,10 @@ class Margins:
     direction: float = math.inf
     collision: float = math.inf
 
+    def collides(self, tolerance: float) -> bool:
+        """The real footprint overlaps an agent after t0 by more than `tolerance` [m] (NaN, unknown: False)."""
+        return self.collision < -tolerance
+
     def to_json(self) -> dict:
         return {k: (float(v) if math.isfinite(v) else None) for k, v in self.__dict__.items()}
 

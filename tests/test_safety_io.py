@@ -114,7 +114,7 @@ def test_vad_filter_command(tmp_path, flag, capsys):
     assert status["broken"] == "invalid_input" and status["nan"] == "invalid_input"
     said = capsys.readouterr().out
     assert "invalid_input 3" in said
-    hits = [sum(1 for r in rows if r[k]["collision"] is not None and r[k]["collision"] < 0)
+    hits = [sum(1 for r in rows if r[k]["collision"] is not None and r[k]["collision"] < -FilterConfig().tolerance)
             for k in ("margins", "raw_margins")]
     assert hits[1] > 0  # the stopped vehicle and the cut-in drive into a car
     assert f"the real footprint hits an agent in {hits[0]} returned plans ({hits[1]} raw)" in said

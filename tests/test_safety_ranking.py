@@ -8,7 +8,7 @@ import pytest
 
 from safety import FilterConfig, FilterStatus, SafetyFilter
 from safety.backend import SolveOutput
-from safety.kinematics import kinematic_excess
+from safety.kinematics import kinematic_excess, kinematic_violations
 from safety.scenarios import DT, T, scene, straight_plan
 
 TIMES = DT * np.arange(1, T + 1)
@@ -65,3 +65,30 @@ def test_a_nearly_drivable_plan_that_does_not_collide_beats_braking_that_does(ac
 def test_the_knob_is_validated():
     with pytest.raises(ValueError, match="collision_over_kinematics"):
         FilterConfig(collision_over_kinematics=-0.1)
+
+
+@pytest.mark.parametrize(("shift", "wins"), [(0.66, True), (0.75, False)])
+def test_a_drivable_raw_plan_that_collides_loses_to_a_nearly_drivable_candidate(shift, wins):
+    """The ego holds 8 m/s from accel 0, so the raw plan is drivable (and drives into the stopped car): a
+    candidate that breaks a kinematic limit is then verified in full only where it is nearly drivable. The
+    lane change started `shift` m further on jerks 2.5% over the limit (0.66 m: it wins) or 17% (0.75 m:
+    the raw plan comes back as it is, since braking into the follower violates more)."""
+    candidate = SWERVE + np.array([shift, 0.0])
+
+    class Shifted:
+        name = "shifted"
+
+        def solve(self, prep, cfg):
+            return SolveOutput(candidate, 1, 0.0, True)
+
+    cfg = FilterConfig()
+    inp = _stopped_car_and_follower(0.0)
+    assert kinematic_violations(inp.plan, DT, 8.0, 0.0, cfg, cfg.tolerance) == []
+    excess = kinematic_excess(candidate, DT, 8.0, 0.0, cfg, cfg.tolerance)
+    assert (0.0 < excess <= cfg.collision_over_kinematics) == wins
+    r = SafetyFilter(cfg, backend=Shifted()).filter(inp)
+    assert r.status == FilterStatus.RELAXED and r.intervened == wins, r.message
+    if wins:
+        assert np.allclose(r.trajectory[:, :2], candidate) and r.margins.collision > 0.5
+    else:
+        assert np.array_equal(r.trajectory[:, :2], inp.plan) and r.margins.collision < -1.0

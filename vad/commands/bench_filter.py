@@ -95,7 +95,7 @@ def _timed(f, inputs, desc: str):
     return results, cpu
 
 
-def _summary(results, l2=None, cpu=None) -> dict:
+def _summary(results, cfg, l2=None, cpu=None) -> dict:
     from collections import Counter
 
     import numpy as np
@@ -112,8 +112,10 @@ def _summary(results, l2=None, cpu=None) -> dict:
                                    for k in sorted(status)},
            "feasible_rate": (status["unchanged"] + status["solved"]) / max(len(results), 1),
            # the plans whose real (uninflated) footprint overlaps an agent after t0: returned and raw
-           "collision_rate": float(np.mean([r.margins.collision < 0 for r in results] or [0.0])),
-           "raw_collision_rate": float(np.mean([r.raw_margins.collision < 0 for r in results] or [0.0])),
+           "collision_rate": float(np.mean([cfg.agents and r.margins.collides(cfg.tolerance) for r in results]
+                                           or [0.0])),
+           "raw_collision_rate": float(np.mean([cfg.agents and r.raw_margins.collides(cfg.tolerance)
+                                               for r in results] or [0.0])),
            "solved_rate_intervened": status["solved"] / max(len(inter), 1),
            "iterations_median": float(np.median([r.iterations for r in results if r.iterations] or [0]))}
     if cpu is not None:
@@ -185,11 +187,12 @@ def _sweep(base, inputs, backend: str, expert: bool) -> list[dict]:
         f = SafetyFilter(cfg)
         res = [f.filter(i) for i in inputs]
         dev = _l2(res, inputs)
-        coll = [r.margins.collision < 0 for r in res]
+        coll = [cfg.agents and r.margins.collides(cfg.tolerance) for r in res]
         ref = [not verify(i, r.trajectory[:, :2], base).ok for r, i in zip(res, inputs, strict=True)]
         rows.append({"scale": k, "front_m": 3.0 * k, "side_m": 1.5 * k, "boundary_m": 1.0 * k,
                      "mean_deviation_m": float(np.mean(dev)), "collision_rate": float(np.mean(coll)),
-                     "raw_collision_rate": float(np.mean([r.raw_margins.collision < 0 for r in res])),
+                     "raw_collision_rate": float(np.mean([cfg.agents and r.raw_margins.collides(cfg.tolerance)
+                                                          for r in res])),
                      "paper_threshold_violation_rate": float(np.mean(ref)),
                      "intervention_rate": float(np.mean([r.intervened for r in res])),
                      "status": {s: sum(r.status.value == s for r in res) for s in
@@ -289,7 +292,7 @@ def run(args: argparse.Namespace) -> int:
                 f.filter(need if need is not None else scenes[0])  # builds the structures
                 build = 1e3 * (time.perf_counter() - t)
                 res, cpu = _timed(f, scenes, f"{b} a{na} m{nm}")
-                s = _summary(res, cpu=cpu)
+                s = _summary(res, base, cpu=cpu)
                 s.update(agents=na, map=nm, backend=b, build_ms=build, bare_osqp_ms=bare,
                          ratio_to_bare_osqp=s["median_ms_intervened"] / bare if bare == bare else float("nan"))
                 report["cases"].append(s)
@@ -330,7 +333,7 @@ def run(args: argparse.Namespace) -> int:
         for b in backends:
             f = SafetyFilter(dataclasses.replace(base, backend=b))
             res, cpu = _timed(f, real_inputs, f"real ({b})")
-            s = _summary(res, _l2(res, real_inputs), cpu)
+            s = _summary(res, base, _l2(res, real_inputs), cpu)
             report["real"][b] = s
             print(f"  {b}: status {s['status']}, L2 to expert {s['l2_to_expert_m']:.3f} m "
                   f"(intervened plans {s['l2_to_expert_intervened_m']:.3f} m), real footprint hits an agent "
