@@ -60,6 +60,8 @@ class FilterConfig:
 
     # --- solver --------------------------------------------------------------------------------------
     sqp_iterations: int = 4  # linearise / solve rounds (QP) and outer rounds around IPOPT (NLP)
+    sqp_refine_rounds: int = 2  # QP: more hard rounds after them while a feasible round still moves
+    sqp_refine_step: float = 0.05  # [m] ... by more than this (largest coordinate change)
     substeps: int = 2  # poses per interval checked by the solver (anti-tunnelling)
     verify_substeps: int = 4  # poses per interval checked by the verifier
     max_agent_tracks: int = 12  # capacity: agent tracks (agent x mode) in the problem, nearest first
@@ -94,6 +96,8 @@ class FilterConfig:
             raise ValueError(f"filter.barrier_rate must be in [0, 1), got {self.barrier_rate}")
         if self.min_accel >= 0 or self.max_accel <= 0:
             raise ValueError("filter.min_accel must be < 0 < filter.max_accel")
+        if self.sqp_refine_rounds < 0 or self.sqp_refine_step < 0:
+            raise ValueError("filter.sqp_refine_rounds and filter.sqp_refine_step must be >= 0")
         if self.collision_over_kinematics < 0:
             raise ValueError(f"filter.collision_over_kinematics must be >= 0, got {self.collision_over_kinematics}")
         if self.resample_spacing <= 0:

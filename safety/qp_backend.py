@@ -6,7 +6,11 @@ at `slack_weight` (minimum violation), kinematic rows 100x higher so drivability
 round, a trust region |z - z_k| <= radius keeps each round where its linearisation holds. A_z is kept dense
 over the 2T position columns so its sparsity pattern never changes: each round only `update(q, l, Ax)`
 and a warm start from the previous round. Rounds: linearise at the raw plan, then at each solution, until
-the plan moves less than 1 mm or `sqp_iterations` are spent.
+the plan moves less than 1 mm or `sqp_iterations` are spent; then, where the last round was feasible and
+still moved more than `sqp_refine_step`, up to `sqp_refine_rounds` more hard rounds, which only refine a
+feasible plan (one without a feasible point ends them, and its predecessor stays the plan). A round takes
+its full step, and the rows hold the iterate's headings and separating directions over it, so a last step
+that still moves is where the plan most often fails the verifier.
 """
 
 from __future__ import annotations
@@ -96,9 +100,11 @@ class QPBackend:
         T = len(raw)
         layout = layout_for(T, prep, cfg)
         plan = raw.copy() if start is None else np.asarray(start, np.float64).copy()
-        soft, max_slack, it = False, 0.0, 0
+        soft, max_slack, rounds, step = False, 0.0, 0, 0.0
         feasible: list[np.ndarray] = []
-        for it in range(1, cfg.sqp_iterations + 1):
+        for it in range(1, cfg.sqp_iterations + cfg.sqp_refine_rounds + 1):
+            if it > cfg.sqp_iterations and (soft or step < cfg.sqp_refine_step):
+                break  # refinement rounds follow a feasible round that still moved
             rows = linearize(prep, plan, cfg, layout)
             A_z, l_rows = constraint_rows(prep, plan, rows, layout, cfg)
             # the first round may move anywhere (braking for a stopped car is a large correction); later
@@ -111,6 +117,9 @@ class QPBackend:
                 res = self._solve_packed(layout, False, raw, A_z, l_rows, plan, radius)
                 status = res.info.status_val
                 soft = status not in OK_STATUS
+            if soft and it > cfg.sqp_iterations:  # a refinement round without a feasible point: keep the plan
+                soft = False
+                break
             if soft:  # this round's linearisation has no feasible point: minimum violation instead
                 res = self._solve_packed(layout, True, raw, A_z, l_rows, plan, min(radius, cfg.trust_region_soft))
                 status = res.info.status_val
@@ -121,6 +130,7 @@ class QPBackend:
             max_slack = float(res.x[nz:].max(initial=0.0))
             step = float(np.abs(new - plan).max())
             plan = new
+            rounds = it
             if not soft:
                 feasible.append(new)
             if step < 1e-3:
@@ -128,5 +138,5 @@ class QPBackend:
         earlier = [p for p in reversed(feasible[:-1] if not soft else feasible)]
         if soft or not feasible:  # the 2-D rounds ended without a feasible point: also re-time the raw path
             earlier = retime_along_path(prep, cfg, layout, self._path_problems, constraint_rows) + earlier
-        return SolveOutput(plan, it, max_slack, True, "minimum-violation (soft) round" if soft else "",
+        return SolveOutput(plan, rounds, max_slack, True, "minimum-violation (soft) round" if soft else "",
                            tuple(earlier))
