@@ -60,7 +60,9 @@ class FilterConfig:
 
     # --- solver --------------------------------------------------------------------------------------
     sqp_iterations: int = 4  # linearise / solve rounds (QP) and outer rounds around IPOPT (NLP)
-    sqp_refine_rounds: int = 2  # QP: more hard rounds after them while a feasible round still moves
+    # QP: more hard rounds after them while a feasible round still moves; off by default: more plans solved
+    # open loop, but worse closed-loop driving in `vad sim` (docs/safety_filter.md, the QP backend)
+    sqp_refine_rounds: int = 0
     sqp_refine_step: float = 0.05  # [m] ... by more than this (largest coordinate change)
     substeps: int = 2  # poses per interval checked by the solver (anti-tunnelling)
     verify_substeps: int = 4  # poses per interval checked by the verifier

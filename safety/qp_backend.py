@@ -7,8 +7,8 @@ round, a trust region |z - z_k| <= radius keeps each round where its linearisati
 over the 2T position columns so its sparsity pattern never changes: each round only `update(q, l, Ax)`
 and a warm start from the previous round. Rounds: linearise at the raw plan, then at each solution, until
 the plan moves less than 1 mm or `sqp_iterations` are spent; then, where the last round was feasible and
-still moved more than `sqp_refine_step`, up to `sqp_refine_rounds` more hard rounds, which only refine a
-feasible plan (one without a feasible point ends them, and its predecessor stays the plan). A round takes
+still moved more than `sqp_refine_step`, up to `sqp_refine_rounds` (default 0) more hard rounds, which only
+refine a feasible plan (one without a feasible point ends them, and its predecessor stays the plan). A round takes
 its full step, and the rows hold the iterate's headings and separating directions over it, so a last step
 that still moves is where the plan most often fails the verifier.
 """

@@ -1,5 +1,5 @@
-"""The QP's refinement rounds (safety.qp_backend): after `sqp_iterations`, a feasible round that still moved
-gets up to `sqp_refine_rounds` more hard rounds, which only refine it."""
+"""The QP's refinement rounds (safety.qp_backend, off by default): after `sqp_iterations`, a feasible round
+that still moved gets up to `sqp_refine_rounds` more hard rounds, which only refine it."""
 
 import numpy as np
 
@@ -15,8 +15,8 @@ def _scene():
 def test_refinement_rounds_turn_a_fallback_into_a_solved_plan():
     """Without them the fourth round's plan (which still moved) fails the verifier and so do the earlier
     ones: braking comes back; two more rounds around it find a plan that passes."""
-    without = SafetyFilter(FilterConfig(sqp_refine_rounds=0)).filter(_scene())
-    refined = SafetyFilter(FilterConfig()).filter(_scene())
+    without = SafetyFilter(FilterConfig()).filter(_scene())
+    refined = SafetyFilter(FilterConfig(sqp_refine_rounds=2)).filter(_scene())
     assert without.status == FilterStatus.FALLBACK, without.message
     assert refined.status == FilterStatus.SOLVED, refined.message
     assert refined.iterations > FilterConfig().sqp_iterations
@@ -26,7 +26,7 @@ def test_no_refinement_where_the_rounds_settled():
     """A scene the four rounds settle (the plan moved less than 1 mm): the same result either way."""
     from safety.scenarios import stopped_vehicle
 
-    a = SafetyFilter(FilterConfig(sqp_refine_rounds=0)).filter(stopped_vehicle())
-    b = SafetyFilter(FilterConfig()).filter(stopped_vehicle())
+    a = SafetyFilter(FilterConfig()).filter(stopped_vehicle())
+    b = SafetyFilter(FilterConfig(sqp_refine_rounds=2)).filter(stopped_vehicle())
     assert a.status == b.status == FilterStatus.SOLVED
     assert np.array_equal(a.trajectory, b.trajectory) and a.iterations == b.iterations
