@@ -94,11 +94,12 @@ def _chord_walk(path: np.ndarray, steps: np.ndarray) -> np.ndarray:
     px, py = pts[0]
     k, lam = 0, 0.0  # the point before: at fraction lam of segment k
     for t, d in enumerate(steps.tolist()):
-        (ax, ay), (bx, by) = pts[k] if k < len(pts) - 1 else pts[-1], pts[min(k + 1, len(pts) - 1)]
-        length = math.hypot(bx - ax, by - ay)
         if d <= CHORD_TOL or k >= len(pts) - 1:
-            pass  # standing, or at the path's end
-        elif lam + d / length <= 1.0:  # still on the segment of the point before: a straight step
+            out[t] = px, py  # standing, or at the path's end
+            continue
+        (ax, ay), (bx, by) = pts[k], pts[k + 1]
+        length = math.hypot(bx - ax, by - ay)
+        if lam + d / length <= 1.0:  # still on the segment of the point before: a straight step
             lam += d / length
             px, py = ax + lam * (bx - ax), ay + lam * (by - ay)
         else:

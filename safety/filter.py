@@ -149,7 +149,7 @@ class SafetyFilter:
 
     def _collides(self, v: Verification) -> bool:
         """The real (uninflated) footprint overlaps an agent after t0 (where agents are checked)."""
-        return self.config.agents and v.margins.collides(self.config.tolerance)
+        return v.margins.collides(self.config)
 
     def _far_from_drivable(self, inp: FilterInput, plan: np.ndarray, v: Verification | None = None) -> bool:
         """Over a kinematic limit by more than `collision_over_kinematics` of it (`v`: its verification)."""

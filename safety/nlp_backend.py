@@ -3,8 +3,9 @@
 Same rows as the QP (safety.linearize: separating directions, offsets, divider cones, chosen around the
 current iterate), but the ego pose is exact: the heading u_t = (dp_t + delta u_ref) / |...| turns the
 footprint and moves its centre with the plan (delta = 0.1 m keeps it defined while stopped, where it
-follows the reference heading, and a hard row keeps a step from cancelling it), speeds are |dp_t| / dt, heading changes are atan2 of consecutive headings,
-curvature and lateral acceleration are bounded on the exact arc. Every row has a slack priced at
+follows the reference heading, and a hard row keeps a step from cancelling it), speeds are |dp_t| / dt,
+heading changes are atan2 of consecutive headings, curvature and lateral acceleration are bounded on the
+exact arc. Every row has a slack priced at
 `slack_weight`. Separation rows more than FAR_ROW clear at the warm start are left out of a round, and
 the others packed into the first row slots of their pose (`pack_rows`), so the NLP is only as large as
 the rows that can bind. One `nlpsol` (expand=True, SX) per (horizon, row slots per pose), with all

@@ -31,9 +31,10 @@ class Margins:
     direction: float = math.inf
     collision: float = math.inf
 
-    def collides(self, tolerance: float) -> bool:
-        """The real footprint overlaps an agent after t0 by more than `tolerance` [m] (NaN, unknown: False)."""
-        return self.collision < -tolerance
+    def collides(self, cfg) -> bool:
+        """The real footprint overlaps an agent after t0 by more than `cfg.tolerance` [m], where `cfg` (a
+        FilterConfig) checks agents at all (NaN, unknown: False)."""
+        return bool(cfg.agents and self.collision < -cfg.tolerance)
 
     def to_json(self) -> dict:
         return {k: (float(v) if math.isfinite(v) else None) for k, v in self.__dict__.items()}

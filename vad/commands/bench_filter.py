@@ -112,10 +112,8 @@ def _summary(results, cfg, l2=None, cpu=None) -> dict:
                                    for k in sorted(status)},
            "feasible_rate": (status["unchanged"] + status["solved"]) / max(len(results), 1),
            # the plans whose real (uninflated) footprint overlaps an agent after t0: returned and raw
-           "collision_rate": float(np.mean([cfg.agents and r.margins.collides(cfg.tolerance) for r in results]
-                                           or [0.0])),
-           "raw_collision_rate": float(np.mean([cfg.agents and r.raw_margins.collides(cfg.tolerance)
-                                               for r in results] or [0.0])),
+           "collision_rate": float(np.mean([r.margins.collides(cfg) for r in results] or [0.0])),
+           "raw_collision_rate": float(np.mean([r.raw_margins.collides(cfg) for r in results] or [0.0])),
            "solved_rate_intervened": status["solved"] / max(len(inter), 1),
            "iterations_median": float(np.median([r.iterations for r in results if r.iterations] or [0]))}
     if cpu is not None:
@@ -187,12 +185,11 @@ def _sweep(base, inputs, backend: str, expert: bool) -> list[dict]:
         f = SafetyFilter(cfg)
         res = [f.filter(i) for i in inputs]
         dev = _l2(res, inputs)
-        coll = [cfg.agents and r.margins.collides(cfg.tolerance) for r in res]
+        coll = [r.margins.collides(cfg) for r in res]
         ref = [not verify(i, r.trajectory[:, :2], base).ok for r, i in zip(res, inputs, strict=True)]
         rows.append({"scale": k, "front_m": 3.0 * k, "side_m": 1.5 * k, "boundary_m": 1.0 * k,
                      "mean_deviation_m": float(np.mean(dev)), "collision_rate": float(np.mean(coll)),
-                     "raw_collision_rate": float(np.mean([cfg.agents and r.raw_margins.collides(cfg.tolerance)
-                                                          for r in res])),
+                     "raw_collision_rate": float(np.mean([r.raw_margins.collides(cfg) for r in res])),
                      "paper_threshold_violation_rate": float(np.mean(ref)),
                      "intervention_rate": float(np.mean([r.intervened for r in res])),
                      "status": {s: sum(r.status.value == s for r in res) for s in

@@ -87,8 +87,8 @@ def run(args: argparse.Namespace) -> int:
                     warmed.append(f"warm-up {ms / 1e3:.1f} s, not in solve_ms")
                 r = filt.filter(line.scene) if solved is None else next(solved)
             counts[r.status.value] += 1
-            hits["returned"] += cfg.agents and r.margins.collides(cfg.tolerance)  # NaN (invalid input): neither
-            hits["raw"] += cfg.agents and r.raw_margins.collides(cfg.tolerance)
+            hits["returned"] += r.margins.collides(cfg)  # NaN (invalid input): neither
+            hits["raw"] += r.raw_margins.collides(cfg)
             yield result_to_json(r)
 
     try:
