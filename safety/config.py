@@ -78,6 +78,10 @@ class FilterConfig:
     osqp_eps: float = 1e-4
     osqp_max_iter: int = 150  # hard rounds (unsolved = go soft); the soft (minimum-violation) problem gets 5x
     nlp_max_iter: int = 200
+    # wall-clock budget of one plan's solve [ms]; 0 = none. Once it is spent the backend starts no new
+    # round (the first always runs) and IPOPT is stopped; the verification of what was found and the
+    # braking profile still follow, so `solve_ms` can exceed it by a few ms (docs/safety_filter.md)
+    time_budget_ms: float = 0.0
 
     # --- fallback ------------------------------------------------------------------------------------
     fallback_decel: float = 6.0  # [m/s^2] emergency braking along the raw path
@@ -102,6 +106,8 @@ class FilterConfig:
             raise ValueError("filter.sqp_refine_rounds and filter.sqp_refine_step must be >= 0")
         if self.collision_over_kinematics < 0:
             raise ValueError(f"filter.collision_over_kinematics must be >= 0, got {self.collision_over_kinematics}")
+        if not self.time_budget_ms >= 0:
+            raise ValueError(f"filter.time_budget_ms must be >= 0 (0 = no budget), got {self.time_budget_ms}")
         if self.resample_spacing <= 0:
             raise ValueError("filter.resample_spacing must be > 0")
         if any(w < 0 for w in self.step_weights):

@@ -89,8 +89,9 @@ class SafetyFilter:
         undrivable: list[np.ndarray] = []
         defer = cfg.kinematics and raw_v.kinematics_ok
         raw_collides = self._collides(raw_v)
+        deadline = start + 1e-3 * cfg.time_budget_ms if cfg.time_budget_ms > 0 else math.inf
         try:
-            prep = prepare(inp, cfg, tracks)
+            prep = prepare(inp, cfg, tracks, deadline)
             out = self.backend.solve(prep, cfg)
             iterations = out.iterations
             note = out.message
@@ -108,6 +109,9 @@ class SafetyFilter:
                             return self._result(inp, FilterStatus.SOLVED, plan, v, raw_v, iterations, "", start)
         except Exception as e:  # never raise: a backend failure becomes a fallback
             note = f"{type(e).__name__}: {e}"
+        # the budget ran out while the backend searched: it may have stopped early (cfg.time_budget_ms)
+        spent = f"; the time budget ({cfg.time_budget_ms:g} ms) ran out during the search" \
+            if time.perf_counter() >= deadline else ""
         brake = braking_plan(raw, inp.dt, inp.ego.speed, cfg.fallback_decel, inp.ego.accel, cfg.max_jerk)
         brake_v = verify(inp, brake, cfg, tracks)
         if not candidates and undrivable and self._rank(brake_v) < self._rank(raw_v):
@@ -130,7 +134,7 @@ class SafetyFilter:
             why = why + "; the raw plan does not: " if why else "no plan found violates less than the raw plan: "
             return FilterResult(inp.token, self.backend.name, FilterStatus.RELAXED, trajectory(inp.plan, inp.dt),
                                 False, 1e3 * (time.perf_counter() - start), iterations, raw_v.margins,
-                                raw_v.margins, raw_v.kinematics_ok, why + "; ".join(raw_v.failures))
+                                raw_v.margins, raw_v.kinematics_ok, why + "; ".join(raw_v.failures) + spent)
         if plan is brake:
             if why:
                 why += "; braking does not"
@@ -139,9 +143,10 @@ class SafetyFilter:
                 if candidates:
                     best = min(candidates, key=lambda o: self._rank(o[1]))
                     why = "braking violates less than the best plan found: " + "; ".join(best[1].failures)
-            return self._result(inp, FilterStatus.FALLBACK, brake, brake_v, raw_v, iterations, why, start)
+            return self._result(inp, FilterStatus.FALLBACK, brake, brake_v, raw_v, iterations, why + spent, start)
         why = why + "; the returned plan does not: " if why else ""
-        return self._result(inp, FilterStatus.RELAXED, plan, v, raw_v, iterations, why + "; ".join(v.failures), start)
+        return self._result(inp, FilterStatus.RELAXED, plan, v, raw_v, iterations, why + "; ".join(v.failures) + spent,
+                            start)
 
     def _rank(self, v: Verification) -> tuple[bool, float]:
         """Lower ranks better: (a kinematic limit broken, summed constraint shortfall)."""

@@ -17,6 +17,7 @@ candidates for the wrapper's verification (where IPOPT fails, the message says s
 from __future__ import annotations
 
 import dataclasses
+import time
 
 import casadi as ca
 import numpy as np
@@ -40,6 +41,36 @@ HEADING_FLOOR = 0.5
 
 def _sabs(x):
     return ca.sqrt(x * x + ABS_EPS)
+
+
+class _Deadline(ca.Callback):
+    """IPOPT's iteration callback that stops it once `deadline` (time.perf_counter()) has passed: the time
+    budget (cfg.time_budget_ms). Attached only where a budget is set (a Python call per iteration, ~0.08 ms)."""
+
+    def __init__(self, nx: int, ng: int, n_par: int):
+        ca.Callback.__init__(self)
+        self.sizes = {"x": nx, "lam_x": nx, "g": ng, "lam_g": ng, "lam_p": n_par, "f": 1}
+        self.deadline = float("inf")
+        self.construct("safety_nlp_deadline", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "stop"
+
+    def get_sparsity_in(self, i):
+        n = self.sizes.get(ca.nlpsol_out(i), 0)
+        return ca.Sparsity.dense(n) if n else ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        return [1 if time.perf_counter() >= self.deadline else 0]
 
 
 class _NLP:
@@ -116,6 +147,10 @@ class _NLP:
                 "ipopt.max_iter": cfg.nlp_max_iter, "ipopt.tol": 1e-6, "ipopt.acceptable_tol": 1e-5,
                 "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-4,
                 "ipopt.mumps_permuting_scaling": 0}  # MUMPS's automatic MC64 pass: ~30% of IPOPT's time here
+        self.deadline = None
+        if cfg.time_budget_ms > 0:  # IPOPT stops where the plan's time budget is spent
+            self.deadline = _Deadline(2 * T + self.m, self.m + T, params.numel())
+            opts["iteration_callback"] = self.deadline
         self.solver = ca.nlpsol("safety_nlp", "ipopt",
                                 {"x": ca.vertcat(z, s), "p": params, "f": f,
                                  "g": ca.vertcat(ca.vertcat(*g) + s, *hard)}, opts)
@@ -189,6 +224,9 @@ class NLPBackend:
         plan = warm.plan if warm.converged else raw.copy()
         iterations, plans, ok, msg = warm.iterations, [], False, ""
         for _ in range(2):  # outer rounds: rows re-chosen around the NLP's own solution
+            if time.perf_counter() >= prep.deadline:
+                msg = "ipopt: the time budget was spent"
+                break  # the time budget is spent (cfg.time_budget_ms): no new round
             rows = linearize(prep, plan, cfg, layout)
             # separation rows already FAR_ROW clear at the warm start cannot bind near it: left out (the
             # next outer round re-chooses them around the NLP's own solution; the verifier checks all);
@@ -209,6 +247,8 @@ class NLPBackend:
             lbx = np.concatenate([np.full(2 * T, -np.inf), np.zeros(nlp.m)])
             # rows without an obstacle: their slack is fixed at 0 (IPOPT then drops it from the problem)
             ubx = np.concatenate([np.full(2 * T, np.inf), np.where(on, np.inf, 0.0)])
+            if nlp.deadline is not None:
+                nlp.deadline.deadline = prep.deadline
             res = nlp.solver(x0=x0, p=par, lbg=lbg, ubg=np.inf, lbx=lbx, ubx=ubx)
             stats = nlp.solver.stats()
             iterations += int(stats.get("iter_count", 0))

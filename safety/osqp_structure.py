@@ -24,10 +24,14 @@ worker process), bit for bit. Two pieces of OSQP state carried over otherwise:
 
 from __future__ import annotations
 
+import math
+import time
+
 import numpy as np
 import osqp
 import scipy.sparse as sp
 
+NO_TIME_LIMIT = 1e10  # [s] OSQP's default time limit
 INF = osqp.constant("OSQP_INFTY")  # OSQP reads bounds beyond this as infinite; finite huge ones hurt its scaling
 
 
@@ -60,11 +64,13 @@ class TrustRegionQP:
         self._rho0 = float(self.solver.settings.rho)
         self._zero_q, self._Px = np.zeros(n + ns), self.P.data.copy()  # see the data scaling above
         self._rho_changed = False
+        self._time_limited = False  # OSQP's time limit is set (a deadline); put back before a solve without one
 
     def solve(self, raw: np.ndarray, A_rows: np.ndarray, l_rows: np.ndarray, center: np.ndarray | None = None,
-              radius: float = np.inf, price: np.ndarray | None = None):
+              radius: float = np.inf, price: np.ndarray | None = None, deadline: float = math.inf):
         """One solve: A_rows (m_lin, n) x >= l_rows, x within `radius` per coordinate of `center` (n values,
-        any shape; default the origin). `price` (m_lin,): the slack price per row, required when soft."""
+        any shape; default the origin). `price` (m_lin,): the slack price per row, required when soft.
+        `deadline` (time.perf_counter()): OSQP stops there (status time limit reached), the time budget."""
         q = -2.0 * self.H @ np.asarray(raw).reshape(-1)
         r = min(radius, INF)
         c = np.zeros(self.n) if center is None else np.asarray(center).reshape(-1)
@@ -83,6 +89,10 @@ class TrustRegionQP:
         self.solver.warm_start(x=np.concatenate([c, np.zeros(self.ns)]), y=np.zeros(self.m + self.ns))
         if self._rho_changed:
             self.solver.update_settings(rho=self._rho0)
+        if deadline < math.inf or self._time_limited:
+            limit = max(deadline - time.perf_counter(), 1e-6) if deadline < math.inf else NO_TIME_LIMIT
+            self.solver.update_settings(time_limit=limit)
+            self._time_limited = deadline < math.inf
         res = self.solver.solve(raise_error=False)
         self._rho_changed = int(getattr(res.info, "rho_updates", 1)) > 0
         return res

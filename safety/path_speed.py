@@ -10,6 +10,8 @@ the raw timing, per step and smoothly. OSQP, one structure per layout, updated a
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from safety.infeasibility import certainly_infeasible
@@ -22,6 +24,8 @@ from safety.slack_prices import SOFT_ITER_FACTOR, slack_prices
 
 EXTEND = 30.0  # [m] straight extension beyond the raw path's end
 HARD_EPS = 1e-4  # OSQP tolerance of the hard re-timing problem
+SOLVED = (1, 2)  # OSQP status values: solved, solved inaccurately
+UNFINISHED = (7, 8)  # the iteration or time limit: a soft solve's iterate is still a candidate
 
 
 def _path(plan: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -63,6 +67,8 @@ def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_
     out = []
     price = slack_prices(layout, cfg)
     for it in range(rounds):
+        if it and time.perf_counter() >= prep.deadline:
+            break  # the time budget is spent (cfg.time_budget_ms)
         z, tan = _at(pts, s_path, s)
         rows = linearize(prep, z, cfg, layout)
         A_z, lo = rows_fn(prep, z, rows, layout, cfg)
@@ -74,6 +80,8 @@ def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_
         radius = np.inf if it == 0 else 2.0
         res = None
         for soft in (False, True):
+            if soft and time.perf_counter() >= prep.deadline:
+                break  # the time budget is spent: no minimum-violation solve
             rad = radius if not soft else min(radius, 4.0)
             if not soft and certainly_infeasible(A_s, l_s, s, rad, HARD_EPS):
                 continue  # a row no re-timing within the trust region satisfies: straight to minimum violation
@@ -83,8 +91,8 @@ def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_
             key = (T, cap, soft)
             if key not in problems:
                 problems[key] = path_problem(layout, cfg, soft, cap)
-            res = problems[key].solve(s_raw, A_p, l_p, s, rad, price_p)
-            if res.info.status_val in (1, 2) or (soft and res.info.status_val == 7):
+            res = problems[key].solve(s_raw, A_p, l_p, s, rad, price_p, prep.deadline)
+            if res.info.status_val in SOLVED or (soft and res.info.status_val in UNFINISHED):
                 break
             res = None
         if res is None or res.x is None or not np.all(np.isfinite(res.x[:T])):

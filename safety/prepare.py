@@ -9,6 +9,7 @@ spacing^2 / (8 * distance) (3 cm at 1 m for 0.5 m), which the solver buffer (4 c
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,6 +39,7 @@ class Prepared:
     boundaries: MapPoints
     dividers: MapPoints
     h0_direction: float  # t0 heading margin [rad] (inf where no divider is near)
+    deadline: float = math.inf  # time.perf_counter() after which a backend starts no new round (time_budget_ms)
     cache: dict = field(default_factory=dict, compare=False, repr=False)  # plan-independent values, per scene
 
 
@@ -69,7 +71,7 @@ def _map_points(inp: FilterInput, label: int, cfg, centres: np.ndarray, reach: f
     return MapPoints(q[near], tan, nrm * side[:, None], element, h0, int(has.sum()))
 
 
-def prepare(inp: FilterInput, cfg, tracks: Tracks | None = None) -> Prepared:
+def prepare(inp: FilterInput, cfg, tracks: Tracks | None = None, deadline: float = math.inf) -> Prepared:
     ego = inp.ego
     centres = _ego_pose_points(inp)  # (T+1, 2)
     half_diag = 0.5 * np.hypot(ego.length, ego.width)
@@ -106,4 +108,4 @@ def prepare(inp: FilterInput, cfg, tracks: Tracks | None = None) -> Prepared:
             per_elem = np.full(div.count, np.inf)
             np.minimum.at(per_elem, div.element[near], np.where(d0[near] <= cfg.divider_radius, err, np.inf))
             h0_dir = float(cfg.max_heading_error - per_elem[np.isfinite(per_elem)].max())
-    return Prepared(inp, tracks, np.asarray(h0, np.float64), bnd, div, h0_dir)
+    return Prepared(inp, tracks, np.asarray(h0, np.float64), bnd, div, h0_dir, deadline)

@@ -15,6 +15,8 @@ that still moves is where the plan most often fails the verifier.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import osqp
 
@@ -32,7 +34,7 @@ from safety.slack_prices import SOFT_ITER_FACTOR, slack_prices
 
 OK_STATUS = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
 # the soft problem always has a solution; an unfinished one is still a candidate (the verifier decides)
-SOFT_OK = OK_STATUS + (osqp.SolverStatus.OSQP_MAX_ITER_REACHED,)
+SOFT_OK = OK_STATUS + (osqp.SolverStatus.OSQP_MAX_ITER_REACHED, osqp.SolverStatus.OSQP_TIME_LIMIT_REACHED)
 
 
 CAPACITY_STEPS = (2, 4, 8, 16, 32, 64)  # agent-track capacities of the cached structures
@@ -84,15 +86,16 @@ class QPBackend:
             self._problems[key] = qp_problem(layout, self.cfg, soft, rows)
         return self._problems[key]
 
-    def _solve_packed(self, layout: Layout, soft: bool, raw, A_z, l_rows, plan, radius):
-        """Solve with only the rows that can bind within the trust region (safety.row_packing)."""
+    def _solve_packed(self, layout: Layout, soft: bool, raw, A_z, l_rows, plan, radius, deadline: float):
+        """Solve with only the rows that can bind within the trust region (safety.row_packing); OSQP stops
+        at `deadline` (time.perf_counter(), the time budget)."""
         keep = binding_rows(A_z, l_rows, plan.reshape(-1), radius)
         cap = row_capacity(int(keep.sum()))
         price = self._prices.get(layout)
         if price is None:
             price = self._prices[layout] = slack_prices(layout, self.cfg)
         A_p, l_p, price_p = pack(A_z, l_rows, price, keep, cap)
-        return self.problem(layout, soft, cap).solve(raw, A_p, l_p, plan, radius, price_p)
+        return self.problem(layout, soft, cap).solve(raw, A_p, l_p, plan, radius, price_p, deadline)
 
     def solve(self, prep: Prepared, cfg, start: np.ndarray | None = None) -> SolveOutput:
         """Hard-constrained rounds; once a round is infeasible, the soft (minimum-violation) problem."""
@@ -105,24 +108,25 @@ class QPBackend:
         for it in range(1, cfg.sqp_iterations + cfg.sqp_refine_rounds + 1):
             if it > cfg.sqp_iterations and (soft or step < cfg.sqp_refine_step):
                 break  # refinement rounds follow a feasible round that still moved
+            if it > 1 and time.perf_counter() >= prep.deadline:
+                break  # the time budget is spent (cfg.time_budget_ms): no new round
             rows = linearize(prep, plan, cfg, layout)
             A_z, l_rows = constraint_rows(prep, plan, rows, layout, cfg)
             # the first round may move anywhere (braking for a stopped car is a large correction); later
             # rounds, and every minimum-violation round, stay within the trust region where the
             # linearisation holds
             radius = np.inf if it == 1 else cfg.trust_region
-            if certainly_infeasible(A_z, l_rows, plan.reshape(-1), radius, cfg.osqp_eps):
-                soft = True  # a row no point of the trust region satisfies: straight to minimum violation
-            else:
-                res = self._solve_packed(layout, False, raw, A_z, l_rows, plan, radius)
-                status = res.info.status_val
-                soft = status not in OK_STATUS
-            if soft and it > cfg.sqp_iterations:  # a refinement round without a feasible point: keep the plan
-                soft = False
-                break
-            if soft:  # this round's linearisation has no feasible point: minimum violation instead
-                res = self._solve_packed(layout, True, raw, A_z, l_rows, plan, min(radius, cfg.trust_region_soft))
-                status = res.info.status_val
+            hard = False  # a row no point of the trust region satisfies: straight to minimum violation
+            if not certainly_infeasible(A_z, l_rows, plan.reshape(-1), radius, cfg.osqp_eps):
+                res = self._solve_packed(layout, False, raw, A_z, l_rows, plan, radius, prep.deadline)
+                hard = res.info.status_val in OK_STATUS
+            if not hard and (it > cfg.sqp_iterations or time.perf_counter() >= prep.deadline):
+                break  # a refinement round without a feasible point keeps the plan; so does a spent budget
+            if not hard:  # this round's linearisation has no feasible point: minimum violation instead
+                res = self._solve_packed(layout, True, raw, A_z, l_rows, plan, min(radius, cfg.trust_region_soft),
+                                         prep.deadline)
+            soft = not hard
+            status = res.info.status_val
             if status not in (SOFT_OK if soft else OK_STATUS) or res.x is None or not np.all(np.isfinite(res.x)):
                 return SolveOutput(plan, it, np.inf, False, f"osqp: {res.info.status}")
             nz = 2 * T
@@ -135,8 +139,11 @@ class QPBackend:
                 feasible.append(new)
             if step < 1e-3:
                 break
+        if rounds == 0:  # the time budget ran out inside the first round
+            return SolveOutput(plan, 0, np.inf, False, "the time budget ran out before the first round ended")
         earlier = [p for p in reversed(feasible[:-1] if not soft else feasible)]
-        if soft or not feasible:  # the 2-D rounds ended without a feasible point: also re-time the raw path
+        if (soft or not feasible) and time.perf_counter() < prep.deadline:
+            # the 2-D rounds ended without a feasible point: also re-time the raw path
             earlier = retime_along_path(prep, cfg, layout, self._path_problems, constraint_rows) + earlier
         return SolveOutput(plan, rounds, max_slack, True, "minimum-violation (soft) round" if soft else "",
                            tuple(earlier))

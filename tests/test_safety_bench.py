@@ -14,10 +14,11 @@ REAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "nuscenes-mini-
 def test_bench_filter_tiny(tmp_path, capsys):
     out = tmp_path / "bench"
     rc = main(["bench", "filter", "--backends", "qp", "--plans", "3", "--agents", "0,4", "--map", "4",
-               "--workers", "2", "--out", str(out)])
+               "--workers", "2", "--budgets", "20", "--out", str(out)])
     assert rc == 0
     report = json.loads((out / "bench.json").read_text())
-    assert [(c["agents"], c["map"], c["backend"]) for c in report["cases"]] == [(0, 4, "qp"), (4, 4, "qp")]
+    assert [(c["agents"], c["map"], c["backend"], c["time_budget_ms"]) for c in report["cases"]] == [
+        (0, 4, "qp", 0.0), (0, 4, "qp", 20.0), (4, 4, "qp", 0.0), (4, 4, "qp", 20.0)]
     for c in report["cases"]:
         assert c["plans"] == 3 and sum(c["status"].values()) == 3 and c["median_ms"] > 0
         assert set(c["median_ms_by_status"]) == set(c["status"]) and all(v > 0 for v in c["median_ms_by_status"].values())
@@ -27,12 +28,15 @@ def test_bench_filter_tiny(tmp_path, capsys):
     assert tp["plans"] == 6 and tp["workers"] == 2 and tp["identical_results"] and tp["seconds_workers"] > 0
     assert len(report["sweep"]["qp (random scenes)"]) == 7
     assert (out / "threshold_sweep.png").stat().st_size > 1000
+    assert (out / "time_budget.png").stat().st_size > 1000
     assert "threshold sweep" in capsys.readouterr().out
 
 
 def test_bench_filter_rejects_unknown_backend(tmp_path):
     assert main(["bench", "filter", "--backends", "cvx", "--out", str(tmp_path)]) == 2
     assert main(["bench", "filter", "--workers", "0", "--out", str(tmp_path)]) == 2
+    assert main(["bench", "filter", "--budgets", "0", "--out", str(tmp_path)]) == 2
+    assert main(["bench", "filter", "--budgets", "ten", "--out", str(tmp_path)]) == 2
 
 
 @pytest.mark.slow

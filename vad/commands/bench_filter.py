@@ -1,7 +1,7 @@
 """`vad bench filter`: latency, feasibility and iterations of the safety filter, per backend.
 
     vad bench filter [--backends qp,nlp] [--plans 30] [--agents 0,8,32,64] [--map 20,100] [--real] [--workers N]
-                     [--out DIR]
+                     [--budgets MS,...] [--out DIR]
 
 For every (agents, map elements) case: random scenes (safety.random_scene, a fraction `--near` of the
 agents close to the plan, the rest anywhere in the 60 m x 30 m perception range), the wall time of the
@@ -16,7 +16,9 @@ plans that fail the paper's thresholds (with the t0 rule) and the real-footprint
 real futures, the real drivable-area outlines, the expert's own future as the raw plan) give per-backend
 status counts and the L2 of the filtered plans to the expert, and the sweep runs on them. `--workers N`:
 also every random plan through one process and through N (safety.parallel) side by side, the wall times,
-the ratio and whether the results are the same but for the time (bench.json "throughput").
+the ratio and whether the results are the same but for the time (bench.json "throughput"). `--budgets
+50,20`: every random case again under each time budget (filter.time_budget_ms; printed as backend@budget,
+bench.json "time_budget_ms" per case) and a PNG of median / p99 wall time and feasibility against it.
 """
 
 from __future__ import annotations
@@ -43,6 +45,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sweep-backends", default="qp", help="backends for the sweep (default qp)")
     p.add_argument("--real", action="store_true", help="also the real nuScenes keyframes (../shared/data)")
     p.add_argument("--real-dir", default=str(REAL_DIR), help="ScenarioNet files of the real scenes")
+    p.add_argument("--budgets", default="",
+                   help="comma-separated time budgets [ms] (filter.time_budget_ms): every random case again under "
+                        "each, and a PNG of latency and feasibility against the budget (default: none)")
     p.add_argument("--workers", type=int, default=1,
                    help="also the throughput of all random plans on this many processes vs one (default 1: skip)")
     p.add_argument("--out", default="runs/bench_filter", help="folder for bench.json and the sweep PNG")
@@ -219,6 +224,47 @@ def _throughput(base, inputs, backend: str, workers: int) -> dict:
             "speedup": t_one / t_many, "identical_results": same}
 
 
+def _plot_budgets(cases: list[dict], path: Path) -> None:
+    """Median / p99 wall time and feasibility rate against the time budget, a line per backend and agent
+    count (the map-element cases pooled by their plan-weighted mean); 'none' (no budget) at the right."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    budgets = sorted({c["time_budget_ms"] for c in cases if c["time_budget_ms"] > 0})
+    xs = {b: i for i, b in enumerate(budgets)}
+    none_x = len(budgets)
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    for key in sorted({(c["backend"], c["agents"]) for c in cases}):
+        rows = [c for c in cases if (c["backend"], c["agents"]) == key]
+        pts = {}
+        for c in rows:
+            x = xs.get(c["time_budget_ms"], none_x)
+            pts.setdefault(x, []).append(c)
+        x = sorted(pts)
+        label = f"{key[0]}, {key[1]} agents"
+        for ax, field, scale in zip(axes, ("median_ms", "p99_ms", "feasible_rate"), (1, 1, 100), strict=True):
+            ax.plot(x, [scale * float(np.average([c[field] for c in pts[i]], weights=[c["plans"] for c in pts[i]]))
+                        for i in x], "o-", label=label)
+    for ax, title in zip(axes, ("median wall ms per plan", "p99 wall ms per plan", "feasible (unchanged or solved) %"),
+                         strict=True):
+        ax.set_xticks(range(none_x + 1), [f"{b:g}" for b in budgets] + ["none"])
+        ax.set_xlabel("time budget [ms] (filter.time_budget_ms)")
+        ax.set_title(title, fontsize=10)
+        ax.grid(alpha=0.3)
+    axes[0].set_yscale("log")
+    axes[1].set_yscale("log")
+    axes[2].legend(fontsize=7)
+    fig.suptitle("safety filter: latency and feasibility under a time budget (random scenes)", fontsize=11)
+    fig.tight_layout()
+    tmp = path.with_name(path.stem + ".tmp.png")
+    fig.savefig(tmp, dpi=120)
+    plt.close(fig)
+    tmp.replace(path)
+
+
 def _plot(sweeps: dict, path: Path) -> None:
     import matplotlib
 
@@ -269,12 +315,20 @@ def run(args: argparse.Namespace) -> int:
     if args.workers < 1:
         print(f"vad bench filter: --workers {args.workers}: must be >= 1", file=sys.stderr)
         return 2
+    try:
+        budgets = [float(x) for x in args.budgets.split(",") if x.strip()]
+    except ValueError:
+        budgets = [-1.0]
+    if any(not x > 0 for x in budgets):
+        print(f"vad bench filter: --budgets {args.budgets!r}: comma-separated times in ms, each > 0", file=sys.stderr)
+        return 2
     report: dict = {"config": dataclasses.asdict(base), "cases": []}
     every_scene = []
     print(f"{'agents':>6} {'map':>4} {'backend':>7} {'med ms':>7} {'p99 ms':>7} {'med* ms':>8} {'p99* ms':>8} "
           f"{'cpu ms':>6} {'cpu* ms':>7} {'feas':>5} {'solved*':>7} {'coll %':>7} {'iters':>5} {'osqp ms':>7} "
           f"{'ratio':>6}  status   (* = plans the filter had to solve; ms = wall, cpu = process CPU time; coll %: "
-          "returned / raw plans whose real footprint hits an agent; status: count@median ms)")
+          "returned / raw plans whose real footprint hits an agent; status: count@median ms; backend@N: a time "
+          "budget of N ms)")
     for na in agent_counts:
         for nm in map_counts:
             rng = np.random.default_rng(args.seed + 1000 * na + nm)
@@ -283,24 +337,30 @@ def run(args: argparse.Namespace) -> int:
             every_scene += scenes
             need = next((s for s in scenes if not verify(s, s.plan, base).ok), None)
             bare = _bare_osqp_ms(need, base) if need is not None else float("nan")
-            for b in backends:
-                f = SafetyFilter(dataclasses.replace(base, backend=b))
+            for b, budget in [(b, x) for b in backends for x in [base.time_budget_ms] + budgets]:
+                f = SafetyFilter(dataclasses.replace(base, backend=b, time_budget_ms=budget))
                 t = time.perf_counter()
                 f.filter(need if need is not None else scenes[0])  # builds the structures
                 build = 1e3 * (time.perf_counter() - t)
                 res, cpu = _timed(f, scenes, f"{b} a{na} m{nm}")
                 s = _summary(res, base, cpu=cpu)
-                s.update(agents=na, map=nm, backend=b, build_ms=build, bare_osqp_ms=bare,
+                s.update(agents=na, map=nm, backend=b, time_budget_ms=budget, build_ms=build, bare_osqp_ms=bare,
                          ratio_to_bare_osqp=s["median_ms_intervened"] / bare if bare == bare else float("nan"))
                 report["cases"].append(s)
                 st = " ".join(f"{k[:3]}={v}@{s['median_ms_by_status'][k]:.3g}ms" for k, v in sorted(s["status"].items()))
-                print(f"{na:>6} {nm:>4} {b:>7} {s['median_ms']:7.2f} {s['p99_ms']:7.2f} "
+                label = f"{b}@{budget:g}" if budget > 0 else b  # backend@budget [ms]
+                print(f"{na:>6} {nm:>4} {label:>7} {s['median_ms']:7.2f} {s['p99_ms']:7.2f} "
                       f"{s['median_ms_intervened']:8.2f} {s['p99_ms_intervened']:8.2f} {s['median_cpu_ms']:6.1f} "
                       f"{s['median_cpu_ms_intervened']:7.1f} {s['feasible_rate']:5.2f} "
                       f"{s['solved_rate_intervened']:7.2f} "
                       f"{100 * s['collision_rate']:3.0f}/{100 * s['raw_collision_rate']:<3.0f} "
                       f"{s['iterations_median']:5.0f} {bare:7.3f} "
                       f"{s['ratio_to_bare_osqp']:6.1f}  {st}", flush=True)
+    if budgets:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        _plot_budgets(report["cases"], out / "time_budget.png")
+        print(f"\ntime budget plot: {out / 'time_budget.png'}")
     if args.workers > 1 and every_scene:
         report["throughput"] = {}
         print(f"\nthroughput, all {len(every_scene)} random plans, one process vs {args.workers} (wall time):")

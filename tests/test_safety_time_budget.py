@@ -1,0 +1,85 @@
+"""`time_budget_ms`: once a plan's time budget is spent the backends start no new round, OSQP and IPOPT
+stop, and the wrapper still verifies what it returns. Timing-free checks: a deadline already passed, or
+none; the wall-time figures are the benchmark's (`vad bench filter --budgets`)."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from safety import FilterConfig, SafetyFilter
+from safety.check import verify
+from safety.nlp_backend import NLPBackend
+from safety.osqp_structure import TrustRegionQP
+from safety.prepare import prepare
+from safety.qp_backend import QPBackend
+from safety.random_scene import random_scene
+from safety.result import FilterStatus
+
+
+def _scene(index: int = 4):
+    """Scene a8_4 of the docs' A/B scenes: the QP needs its 4 rounds, IPOPT ~24 iterations."""
+    rng = np.random.default_rng(7 + 1000 * 8 + 20)
+    for i in range(index + 1):
+        inp = random_scene(rng, 8, 20, token=f"a8_{i}", near_fraction=0.15)
+    return inp
+
+
+@pytest.mark.parametrize("bad", [-1.0, math.nan])
+def test_a_negative_or_nan_budget_is_refused(bad):
+    with pytest.raises(ValueError, match="time_budget_ms"):
+        FilterConfig(time_budget_ms=bad)
+
+
+def test_no_round_starts_after_the_deadline():
+    cfg = FilterConfig()
+    inp = _scene()
+    free = QPBackend(cfg).solve(prepare(inp, cfg), cfg)
+    assert free.converged and free.iterations == 4
+    spent = QPBackend(cfg).solve(prepare(inp, cfg, deadline=time.perf_counter()), cfg)
+    assert not spent.converged and spent.iterations == 0 and "time budget" in spent.message
+    # a deadline far ahead changes nothing, bit for bit
+    later = QPBackend(cfg).solve(prepare(inp, cfg, deadline=time.perf_counter() + 1e6), cfg)
+    assert later.iterations == free.iterations and later.plan.tobytes() == free.plan.tobytes()
+
+
+def test_osqp_stops_at_the_deadline_and_the_next_solve_has_no_limit():
+    H = np.eye(2)
+    qp = TrustRegionQP(H, 1, soft=False, eps=1e-6, max_iter=1000)
+    A, lo, raw = np.array([[1.0, 1.0]]), np.array([1.0]), np.zeros(2)
+    res = qp.solve(raw, A, lo, deadline=time.perf_counter() - 1.0)
+    assert res.info.status_val == 8  # OSQP_TIME_LIMIT_REACHED
+    res = qp.solve(raw, A, lo)
+    assert res.info.status_val == 1 and np.allclose(res.x, [0.5, 0.5], atol=1e-4)
+
+
+def test_a_spent_budget_ends_in_a_verified_result_that_says_so():
+    cfg = FilterConfig(time_budget_ms=1e-6)  # spent before the backend starts
+    inp = _scene()
+    r = SafetyFilter(cfg).filter(inp)
+    assert r.status in (FilterStatus.FALLBACK, FilterStatus.RELAXED)
+    assert "time budget (1e-06 ms) ran out" in r.message
+    assert r.margins == verify(inp, r.trajectory[:, :2], cfg).margins  # honest margins
+    free = SafetyFilter(FilterConfig()).filter(inp)
+    assert free.status == FilterStatus.SOLVED and "time budget" not in free.message
+
+
+def test_ipopt_is_stopped_by_the_deadline_callback():
+    cfg = FilterConfig(backend="nlp", time_budget_ms=1e6)
+    inp = _scene()
+    backend = NLPBackend(cfg)
+    out = backend.solve(prepare(inp, cfg, deadline=time.perf_counter() + 1e6), cfg)
+    plain = NLPBackend(FilterConfig(backend="nlp")).solve(prepare(inp, cfg), cfg)
+    # the callback alone changes nothing: the same iterations and plan as without a budget
+    assert out.converged and out.iterations == plain.iterations and np.array_equal(out.plan, plain.plan)
+    nlp = next(iter(backend._problems.values()))
+    assert nlp.deadline is not None
+    nlp.deadline.deadline = time.perf_counter() - 1.0  # already passed: IPOPT stops at its first iteration
+    n_x, n_g = nlp.solver.size1_in("x0"), nlp.solver.size1_in("lbg")
+    nlp.solver(x0=np.ones(n_x), p=np.ones(nlp.solver.size1_in("p")), lbg=-np.inf * np.ones(n_g), ubg=np.inf)
+    stats = nlp.solver.stats()
+    assert stats["return_status"] == "User_Requested_Stop" and not stats["success"]
+    # and the backend skips IPOPT where the QP used up the budget: the QP's own result stays
+    spent = backend.solve(prepare(inp, cfg, deadline=time.perf_counter()), cfg)
+    assert not spent.converged and spent.iterations == 0
