@@ -26,7 +26,7 @@ from safety.backend import SolveOutput
 from safety.linearize import Layout, Rows, linearize
 from safety.objective import cost_matrix
 from safety.prepare import Prepared
-from safety.qp_backend import QPBackend, layout_for
+from safety.qp_backend import CAPACITY_STEPS, QPBackend, layout_for
 
 DELTA = 0.1  # [m] heading regularisation
 FAR_ROW = 4.0  # [m] separation rows this clear at the warm start are left out of the IPOPT round
@@ -214,6 +214,21 @@ class NLPBackend:
         self.cfg = cfg
         self.qp = QPBackend(cfg)
         self._problems: dict[Layout, _NLP] = {}
+
+    def build_all(self, horizon: int) -> int:
+        """Build every structure a plan of this horizon [steps] can need (each row-slot count of SLOT_STEPS
+        up to the largest layout's), so that none is built inside a plan's time budget (an IPOPT structure
+        takes 0.1-1 s and cannot be interrupted). Returns how many were built."""
+        cfg = self.cfg
+        # the layouts' slots per pose (safety.qp_backend.layout_for), and pack_rows's choice within them
+        totals = {max(1, min(c, cfg.max_agent_tracks)) + cfg.max_boundaries for c in CAPACITY_STEPS}
+        built = 0
+        for cap in sorted({c for c in SLOT_STEPS if c < max(totals)} | totals):
+            packed = Layout(horizon, cfg.substeps, cap, 0, cfg.max_dividers)
+            if packed not in self._problems:
+                self._problems[packed] = _NLP(packed, cfg)
+                built += 1
+        return built
 
     def solve(self, prep: Prepared, cfg) -> SolveOutput:
         inp = prep.inp

@@ -83,3 +83,16 @@ def test_ipopt_is_stopped_by_the_deadline_callback():
     # and the backend skips IPOPT where the QP used up the budget: the QP's own result stays
     spent = backend.solve(prepare(inp, cfg, deadline=time.perf_counter()), cfg)
     assert not spent.converged and spent.iterations == 0
+
+
+def test_the_warm_up_builds_every_nlp_structure_a_budgeted_plan_can_need():
+    """Under a budget no IPOPT structure (0.1-1 s, not interruptible) is built inside a plan's time."""
+    cfg = FilterConfig(backend="nlp", time_budget_ms=1e6)
+    f = SafetyFilter(cfg)
+    f.warm_up()
+    built = set(f.backend._problems)
+    assert len(built) == 8  # 1, 2, 3, 4, 6, 8, 12, 16 row slots per pose at the default capacities
+    rng = np.random.default_rng(3)
+    for agents in (4, 16, 32, 64):
+        f.filter(random_scene(rng, agents, 20, near_fraction=0.5))
+    assert set(f.backend._problems) == built

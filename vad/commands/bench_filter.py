@@ -341,6 +341,8 @@ def run(args: argparse.Namespace) -> int:
                 f = SafetyFilter(dataclasses.replace(base, backend=b, time_budget_ms=budget))
                 t = time.perf_counter()
                 f.filter(need if need is not None else scenes[0])  # builds the structures
+                if budget > 0:  # as `vad filter` warms up: under a budget every NLP structure exists first
+                    f.warm_up(len(scenes[0].plan), scenes[0].dt)
                 build = 1e3 * (time.perf_counter() - t)
                 res, cpu = _timed(f, scenes, f"{b} a{na} m{nm}")
                 s = _summary(res, base, cpu=cpu)
