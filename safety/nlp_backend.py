@@ -11,7 +11,8 @@ the others packed into the first row slots of their pose (`pack_rows`), so the N
 the rows that can bind. One `nlpsol` (expand=True, SX) per (horizon, row slots per pose), with all
 numbers as parameters; each call only passes new parameter values, bounds and the warm start. IPOPT from a cold start at the raw
 plan fails on hard scenes; from the QP solution it converges. The QP's plans stay behind the NLP's own as
-candidates for the wrapper's verification (where IPOPT fails, the message says so).
+candidates for the wrapper's verification (where IPOPT fails, the message says so). Under a time budget
+(`prep.deadline`) IPOPT is skipped once it is spent and stopped at it (an iteration callback).
 """
 
 from __future__ import annotations

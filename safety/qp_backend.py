@@ -10,7 +10,8 @@ the plan moves less than 1 mm or `sqp_iterations` are spent; then, where the las
 still moved more than `sqp_refine_step`, up to `sqp_refine_rounds` (default 0) more hard rounds, which only
 refine a feasible plan (one without a feasible point ends them, and its predecessor stays the plan). A round takes
 its full step, and the rows hold the iterate's headings and separating directions over it, so a last step
-that still moves is where the plan most often fails the verifier.
+that still moves is where the plan most often fails the verifier. Under a time budget (`prep.deadline`)
+no round starts after it and OSQP stops at it; the rounds so far stay the result.
 """
 
 from __future__ import annotations
@@ -140,7 +141,7 @@ class QPBackend:
             if step < 1e-3:
                 break
         if rounds == 0:  # the time budget ran out inside the first round
-            return SolveOutput(plan, 0, np.inf, False, "the time budget ran out before the first round ended")
+            return SolveOutput(plan, 0, np.inf, False, "no solver round finished")
         earlier = [p for p in reversed(feasible[:-1] if not soft else feasible)]
         if (soft or not feasible) and time.perf_counter() < prep.deadline:
             # the 2-D rounds ended without a feasible point: also re-time the raw path

@@ -38,7 +38,7 @@ def test_no_round_starts_after_the_deadline():
     free = QPBackend(cfg).solve(prepare(inp, cfg), cfg)
     assert free.converged and free.iterations == 4
     spent = QPBackend(cfg).solve(prepare(inp, cfg, deadline=time.perf_counter()), cfg)
-    assert not spent.converged and spent.iterations == 0 and "time budget" in spent.message
+    assert not spent.converged and spent.iterations == 0 and spent.message == "no solver round finished"
     # a deadline far ahead changes nothing, bit for bit
     later = QPBackend(cfg).solve(prepare(inp, cfg, deadline=time.perf_counter() + 1e6), cfg)
     assert later.iterations == free.iterations and later.plan.tobytes() == free.plan.tobytes()
