@@ -18,7 +18,8 @@ status counts and the L2 of the filtered plans to the expert, and the sweep runs
 also every random plan through one process and through N (safety.parallel) side by side, the wall times,
 the ratio and whether the results are the same but for the time (bench.json "throughput"). `--budgets
 50,20`: every random case again under each time budget (filter.time_budget_ms; printed as backend@budget,
-bench.json "time_budget_ms" per case) and a PNG of median / p99 wall time and feasibility against it.
+bench.json "time_budget_ms" per case) and a PNG of median / p99 wall time and feasibility against it; with
+`--real`, the real keyframes too (bench.json "real" "qp@20").
 """
 
 from __future__ import annotations
@@ -46,8 +47,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--real", action="store_true", help="also the real nuScenes keyframes (../shared/data)")
     p.add_argument("--real-dir", default=str(REAL_DIR), help="ScenarioNet files of the real scenes")
     p.add_argument("--budgets", default="",
-                   help="comma-separated time budgets [ms] (filter.time_budget_ms): every random case again under "
-                        "each, and a PNG of latency and feasibility against the budget (default: none)")
+                   help="comma-separated time budgets [ms] (filter.time_budget_ms): every random case (and with --real "
+                        "the real keyframes) again under each, and a PNG of latency and feasibility against "
+                        "the budget (default: none)")
     p.add_argument("--workers", type=int, default=1,
                    help="also the throughput of all random plans on this many processes vs one (default 1: skip)")
     p.add_argument("--out", default="runs/bench_filter", help="folder for bench.json and the sweep PNG")
@@ -389,12 +391,15 @@ def run(args: argparse.Namespace) -> int:
               "expert_fails_the_filter_rules": float(np.mean([not v.ok for v in raw_v]))}
         report["real"]["t0"] = t0
         print("  " + ", ".join(f"{k} {100 * v:.0f}%" for k, v in t0.items()))
-        for b in backends:
-            f = SafetyFilter(dataclasses.replace(base, backend=b))
-            res, cpu = _timed(f, real_inputs, f"real ({b})")
+        for b, budget in [(b, x) for b in backends for x in [base.time_budget_ms] + budgets]:
+            f = SafetyFilter(dataclasses.replace(base, backend=b, time_budget_ms=budget))
+            label = f"{b}@{budget:g}" if budget > 0 else b  # backend@budget [ms]
+            if budget > 0:
+                f.warm_up(len(real_inputs[0].plan), real_inputs[0].dt)
+            res, cpu = _timed(f, real_inputs, f"real ({label})")
             s = _summary(res, base, _l2(res, real_inputs), cpu)
-            report["real"][b] = s
-            print(f"  {b}: status {s['status']}, L2 to expert {s['l2_to_expert_m']:.3f} m "
+            report["real"][label] = s
+            print(f"  {label}: status {s['status']}, L2 to expert {s['l2_to_expert_m']:.3f} m "
                   f"(intervened plans {s['l2_to_expert_intervened_m']:.3f} m), real footprint hits an agent "
                   f"{100 * s['collision_rate']:.1f}% (raw {100 * s['raw_collision_rate']:.1f}%), median {s['median_ms']:.2f} ms, "
                   f"p99 {s['p99_ms']:.2f} ms (CPU median {s['median_cpu_ms']:.2f} ms); median ms by status "
