@@ -196,7 +196,7 @@ class SafetyFilter:
                      ) -> list[FilterResult]:
         """Filter many plans with the same (warm) backend; `progress` shows a tqdm bar. `workers` > 1: that
         many processes, each with its own filter of this config (safety.parallel; the same results, in
-        order; a custom backend object stays in this process, so it needs workers = 1)."""
+        order, unless a time budget is set; a custom backend object stays in this process, so it needs workers = 1)."""
         items = list(inputs)
         if workers < 1:
             raise ValueError(f"workers = {workers} must be >= 1")

@@ -3,7 +3,8 @@
 `filter_parallel(config, inputs, workers)` yields one `FilterResult` per input, in input order, whatever
 the number of workers. A plan's result does not depend on the plans filtered before it (the solver
 structures are reused, but nothing of an earlier solve carries over: safety.osqp_structure), so the results
-equal a sequential run's bit for bit; only `solve_ms` is each call's own wall time, inside its worker.
+equal a sequential run's bit for bit; only `solve_ms` is each call's own wall time, inside its worker. (Not
+under a time budget, `time_budget_ms`: how far a search gets then depends on the machine's speed and load.)
 Processes, not threads: most of a plan's time is Python and numpy bookkeeping under the GIL.
 """
 
