@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from safety.input import BOUNDARY, DIVIDER, FilterInput
 from safety.map_resample import resample
@@ -50,19 +51,44 @@ def _ego_pose_points(inp: FilterInput) -> np.ndarray:
     return pos + inp.ego.rear_axle_to_center * np.stack([np.cos(yaw), np.sin(yaw)], 1)
 
 
+@njit(cache=True)
+def _point_reach(q, centres, c0x, c0y, hl, hw):
+    """Per map point q (N, 2): the distance [m] to the nearest footprint centre of `centres` (K, 2), and
+    the signed distance from the ego box at t0 (centre (c0x, c0y), heading +x, half sizes hl, hw) to it:
+    the arithmetic of numpy's norm and of safety.separation.point_separation, compiled (one pass)."""
+    n, k = q.shape[0], centres.shape[0]
+    near = np.empty(n)
+    d0 = np.empty(n)
+    c, s = math.cos(0.0), math.sin(0.0)
+    for i in range(n):
+        best = np.inf
+        for j in range(k):
+            dx, dy = q[i, 0] - centres[j, 0], q[i, 1] - centres[j, 1]
+            r = math.sqrt(dx * dx + dy * dy)
+            if r < best:
+                best = r
+        near[i] = best
+        ex, ey = q[i, 0] - c0x, q[i, 1] - c0y
+        lx, ly = c * ex + s * ey, -s * ex + c * ey
+        ax, ay = abs(lx) - hl, abs(ly) - hw
+        ox, oy = max(ax, 0.0), max(ay, 0.0)
+        out = math.sqrt(ox * ox + oy * oy)
+        d0[i] = max(ax, ay) if out <= 1e-12 else out
+    return near, d0
+
+
 def _map_points(inp: FilterInput, label: int, cfg, centres: np.ndarray, reach: float,
                 ego_box: tuple[float, float], threshold: float) -> MapPoints:
     chosen = [p for p, lab, s in zip(inp.map_points, inp.map_labels, inp.map_scores, strict=True)
               if lab == label and s >= cfg.map_score_threshold]
     q, t, line = resample(chosen, cfg.resample_spacing)  # every polyline has >= 2 points here
-    d = np.linalg.norm(q[:, None] - centres[None], axis=-1).min(1) if len(q) else np.zeros(0)
+    c0 = np.array([inp.ego.rear_axle_to_center, 0.0])
+    d, d0 = _point_reach(q, centres, c0[0], c0[1], ego_box[0], ego_box[1])
     near = d <= reach
     if not near.any():
         return MapPoints(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, int), np.zeros(0), 0)
     has = np.zeros(len(chosen), bool)  # polylines with a point within reach; the others are dropped
     has[line[near]] = True
-    c0 = np.array([inp.ego.rear_axle_to_center, 0.0])
-    d0, _ = point_separation(c0, np.zeros(1), *ego_box, q)  # over all of a polyline's points
     h0 = np.minimum.reduceat(d0, np.searchsorted(line, np.arange(len(chosen))))[has] - threshold
     tan = t[near]
     nrm = np.stack([-tan[:, 1], tan[:, 0]], 1)
