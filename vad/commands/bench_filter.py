@@ -18,7 +18,7 @@ status counts and the L2 of the filtered plans to the expert, and the sweep runs
 also every random plan through one process and through N (safety.parallel) side by side, the wall times,
 the ratio and whether the results are the same but for the time (bench.json "throughput"). `--budgets
 50,20`: every random case again under each time budget (filter.time_budget_ms; printed as backend@budget,
-bench.json "time_budget_ms" per case) and a PNG of median / p99 wall time and feasibility against it; with
+bench.json "time_budget_ms" per case) and a PNG of median / p99 wall time, feasibility and collisions against it; with
 `--real`, the real keyframes too (bench.json "real" "qp@20").
 """
 
@@ -227,8 +227,8 @@ def _throughput(base, inputs, backend: str, workers: int) -> dict:
 
 
 def _plot_budgets(cases: list[dict], path: Path) -> None:
-    """Median / p99 wall time and feasibility rate against the time budget, a line per backend and agent
-    count (the map-element cases pooled by their plan-weighted mean); 'none' (no budget) at the right."""
+    """Median / p99 wall time, feasibility and collision rate against the time budget, a line per backend and
+    agent count (the map-element cases pooled by their plan-weighted mean); 'none' (no budget) at the right."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -238,7 +238,7 @@ def _plot_budgets(cases: list[dict], path: Path) -> None:
     budgets = sorted({c["time_budget_ms"] for c in cases if c["time_budget_ms"] > 0})
     xs = {b: i for i, b in enumerate(budgets)}
     none_x = len(budgets)
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    fig, axes = plt.subplots(1, 4, figsize=(17, 4))
     for key in sorted({(c["backend"], c["agents"]) for c in cases}):
         rows = [c for c in cases if (c["backend"], c["agents"]) == key]
         pts = {}
@@ -247,11 +247,13 @@ def _plot_budgets(cases: list[dict], path: Path) -> None:
             pts.setdefault(x, []).append(c)
         x = sorted(pts)
         label = f"{key[0]}, {key[1]} agents"
-        for ax, field, scale in zip(axes, ("median_ms", "p99_ms", "feasible_rate"), (1, 1, 100), strict=True):
+        for ax, field, scale in zip(axes, ("median_ms", "p99_ms", "feasible_rate", "collision_rate"), (1, 1, 100, 100),
+                                    strict=True):
             ax.plot(x, [scale * float(np.average([c[field] for c in pts[i]], weights=[c["plans"] for c in pts[i]]))
                         for i in x], "o-", label=label)
-    for ax, title in zip(axes, ("median wall ms per plan", "p99 wall ms per plan", "feasible (unchanged or solved) %"),
-                         strict=True):
+    titles = ("median wall ms per plan", "p99 wall ms per plan", "feasible (unchanged or solved) %",
+              "returned plans whose real footprint hits an agent %")
+    for ax, title in zip(axes, titles, strict=True):
         ax.set_xticks(range(none_x + 1), [f"{b:g}" for b in budgets] + ["none"])
         ax.set_xlabel("time budget [ms] (filter.time_budget_ms)")
         ax.set_title(title, fontsize=10)
@@ -259,7 +261,7 @@ def _plot_budgets(cases: list[dict], path: Path) -> None:
     axes[0].set_yscale("log")
     axes[1].set_yscale("log")
     axes[2].legend(fontsize=7)
-    fig.suptitle("safety filter: latency and feasibility under a time budget (random scenes)", fontsize=11)
+    fig.suptitle("safety filter: latency, feasibility and collisions under a time budget (random scenes)", fontsize=11)
     fig.tight_layout()
     tmp = path.with_name(path.stem + ".tmp.png")
     fig.savefig(tmp, dpi=120)
