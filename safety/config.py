@@ -78,6 +78,11 @@ class FilterConfig:
     osqp_eps: float = 1e-4
     osqp_max_iter: int = 150  # hard rounds (unsolved = go soft); the soft (minimum-violation) problem gets 5x
     nlp_max_iter: int = 200
+    # NLP: its functions compiled to C (gcc, $CC) once per structure and cached in nlp_cache_dir ('' =
+    # $XDG_CACHE_HOME/vad-safety or ~/.cache/vad-safety): ~30% faster evaluation, 10-60 s per structure
+    # on first use (safety.nlp_compile); without a compiler, CasADi's own evaluation with a warning
+    nlp_compile: bool = False
+    nlp_cache_dir: str = ""
     # wall-clock budget of one plan's solve [ms]; 0 = none. Once it is spent the backend starts no new
     # round (the first always runs) and IPOPT is stopped; the verification of what was found and the
     # braking profile still follow, so `solve_ms` can exceed it by a few ms (docs/safety_filter.md)

@@ -152,9 +152,13 @@ class _NLP:
         if cfg.time_budget_ms > 0:  # IPOPT stops where the plan's time budget is spent
             self.deadline = _Deadline(2 * T + self.m, self.m + T, params.numel())
             opts["iteration_callback"] = self.deadline
-        self.solver = ca.nlpsol("safety_nlp", "ipopt",
-                                {"x": ca.vertcat(z, s), "p": params, "f": f,
-                                 "g": ca.vertcat(ca.vertcat(*g) + s, *hard)}, opts)
+        problem = {"x": ca.vertcat(z, s), "p": params, "f": f, "g": ca.vertcat(ca.vertcat(*g) + s, *hard)}
+        if cfg.nlp_compile:  # the same functions compiled to C, cached on disk (safety.nlp_compile)
+            from safety.nlp_compile import compiled_nlpsol
+
+            self.solver = compiled_nlpsol("safety_nlp", problem, opts, cfg.nlp_cache_dir)
+        else:
+            self.solver = ca.nlpsol("safety_nlp", "ipopt", problem, opts)
 
     def params(self, raw, rows, inp) -> np.ndarray:
         return np.concatenate([raw.reshape(-1), rows.sep_a.reshape(-1, order="F"), rows.sep_o, rows.sep_hl,
