@@ -6,6 +6,7 @@ structures per (horizon, capacity) and reuse them across calls: only numbers are
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -24,6 +25,9 @@ class SolveOutput:
     converged: bool  # the solver reported success on its final round
     message: str = ""
     earlier: tuple[np.ndarray, ...] = ()  # earlier rounds' plans that met all their rows, latest first
+    # further candidates, computed only when asked: the wrapper asks where none of the above passes the
+    # verifier but braking along the raw path does (a safe plan closer to the raw one may exist)
+    more: Callable[[], tuple[np.ndarray, ...]] | None = None
 
 
 class Backend(Protocol):

@@ -81,7 +81,7 @@ class SafetyFilter:
             return FilterResult(inp.token, name, FilterStatus.UNCHANGED, trajectory(inp.plan, inp.dt), False,
                                 1e3 * (time.perf_counter() - start), 0, raw_v.margins, raw_v.margins,
                                 raw_v.kinematics_ok, "")
-        iterations, note = 0, ""
+        iterations, note, more = 0, "", None
         candidates: list[tuple[np.ndarray, Verification]] = []
         # a candidate that breaks a kinematic limit cannot pass, and where the raw plan is drivable it can
         # win only where the raw plan collides and it is nearly drivable (the choice below): otherwise its
@@ -95,6 +95,7 @@ class SafetyFilter:
             out = self.backend.solve(prep, cfg)
             iterations = out.iterations
             note = out.message
+            more = out.more
             if out.converged:
                 for plan in (out.plan,) + tuple(out.earlier):  # an SQP round can overshoot: earlier ones too
                     if np.all(np.isfinite(plan)):
@@ -114,6 +115,18 @@ class SafetyFilter:
             if time.perf_counter() >= deadline else ""
         brake = braking_plan(raw, inp.dt, inp.ego.speed, cfg.fallback_decel, inp.ego.accel, cfg.max_jerk)
         brake_v = verify(inp, brake, cfg, tracks)
+        if brake_v.ok and more is not None and time.perf_counter() < deadline:
+            # braking passes, so a safe re-timing of the raw path exists: the backend's further candidates
+            # may find one closer to the raw plan than braking
+            try:
+                for plan in more():
+                    if np.all(np.isfinite(plan)):
+                        v = verify(inp, plan, cfg, tracks)
+                        candidates.append((plan, v))
+                        if v.ok:
+                            return self._result(inp, FilterStatus.SOLVED, plan, v, raw_v, iterations, "", start)
+            except Exception as e:  # never raise
+                note = f"{type(e).__name__}: {e}"
         if not candidates and undrivable and self._rank(brake_v) < self._rank(raw_v):
             # braking is returned and its message names the best plan found: only undrivable ones were
             try:

@@ -287,6 +287,6 @@ class NLPBackend:
         qp_plans = ((warm.plan,) if warm.converged else ()) + tuple(warm.earlier)
         if not plans:
             return SolveOutput(warm.plan, iterations, np.inf, warm.converged, f"{msg}; kept the QP warm start",
-                               qp_plans[1:])
+                               qp_plans[1:], warm.more)
         return SolveOutput(plans[-1], iterations, float(x[2 * T:].max(initial=0.0)), True, msg,
-                           tuple(reversed(plans[:-1])) + qp_plans)
+                           tuple(reversed(plans[:-1])) + qp_plans, warm.more)

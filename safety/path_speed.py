@@ -26,6 +26,7 @@ EXTEND = 30.0  # [m] straight extension beyond the raw path's end
 HARD_EPS = 1e-4  # OSQP tolerance of the hard re-timing problem
 SOLVED = (1, 2)  # OSQP status values: solved, solved inaccurately
 UNFINISHED = (7, 8)  # the iteration or time limit: a soft solve's iterate is still a candidate
+SOFT_RADIUS = 4.0  # [m] trust region of a minimum-violation re-timing round
 
 
 def _path(plan: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -55,9 +56,12 @@ def path_problem(layout: Layout, cfg, soft: bool, rows: int) -> TrustRegionQP:
     return TrustRegionQP(step_cost_matrix(layout.horizon, cfg), rows, soft, HARD_EPS if not soft else 1e-3, max_iter)
 
 
-def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_fn, rounds: int = 3
-                      ) -> list[np.ndarray]:
-    """Plans on the raw path, latest round first. `rows_fn(prep, plan, rows, layout, cfg) -> (A_z, l)`."""
+def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_fn, rounds: int = 3,
+                      first_soft_radius: float = SOFT_RADIUS) -> tuple[list[np.ndarray], bool]:
+    """Plans on the raw path, latest round first, and whether the first round's minimum-violation solve
+    ended on its trust region `first_soft_radius` [m] (later ones: SOFT_RADIUS), where a wider one could do
+    better (from speed, a stop is farther than SOFT_RADIUS along the path; a solve that ends inside it is
+    the wider one's too: the problem is convex). `rows_fn(prep, plan, rows, layout, cfg) -> (A_z, l)`."""
     raw = np.asarray(prep.inp.plan, np.float64)
     T = len(raw)
     pts, s_path = _path(raw)
@@ -65,6 +69,7 @@ def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_
         np.vstack([np.zeros((1, 2)), raw]), axis=0), axis=1))])
     s = s_raw.copy()
     out = []
+    capped = False
     price = slack_prices(layout, cfg)
     for it in range(rounds):
         if it and time.perf_counter() >= prep.deadline:
@@ -82,7 +87,7 @@ def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_
         for soft in (False, True):
             if soft and time.perf_counter() >= prep.deadline:
                 break  # the time budget is spent: no minimum-violation solve
-            rad = radius if not soft else min(radius, 4.0)
+            rad = radius if not soft else min(radius, first_soft_radius if it == 0 else SOFT_RADIUS)
             if not soft and certainly_infeasible(A_s, l_s, s, rad, HARD_EPS):
                 continue  # a row no re-timing within the trust region satisfies: straight to minimum violation
             keep = binding_rows(A_s, l_s, s, rad)  # only rows that can bind (same feasible set)
@@ -97,10 +102,11 @@ def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_
             res = None
         if res is None or res.x is None or not np.all(np.isfinite(res.x[:T])):
             break
+        capped = capped or (it == 0 and soft and float(np.abs(res.x[:T] - s).max()) >= rad - 1e-3)
         new = np.maximum.accumulate(np.clip(res.x[:T], 0.0, None))  # never backwards along the path
         step = float(np.abs(new - s).max())
         s = new
         out.append(_at(pts, s_path, s)[0])
         if step < 1e-3:
             break
-    return out[::-1]
+    return out[::-1], capped

@@ -143,8 +143,14 @@ class QPBackend:
         if rounds == 0:  # the time budget ran out inside the first round
             return SolveOutput(plan, 0, np.inf, False, "no solver round finished")
         earlier = [p for p in reversed(feasible[:-1] if not soft else feasible)]
+        more = None
         if (soft or not feasible) and time.perf_counter() < prep.deadline:
             # the 2-D rounds ended without a feasible point: also re-time the raw path
-            earlier = retime_along_path(prep, cfg, layout, self._path_problems, constraint_rows) + earlier
+            retimed, capped = retime_along_path(prep, cfg, layout, self._path_problems, constraint_rows)
+            earlier = retimed + earlier
+            if capped:  # on demand, the re-timing whose first minimum-violation solve may go anywhere
+                def more() -> tuple[np.ndarray, ...]:
+                    return tuple(retime_along_path(prep, cfg, layout, self._path_problems, constraint_rows,
+                                                   first_soft_radius=np.inf)[0])
         return SolveOutput(plan, rounds, max_slack, True, "minimum-violation (soft) round" if soft else "",
-                           tuple(earlier))
+                           tuple(earlier), more)
