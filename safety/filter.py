@@ -183,8 +183,8 @@ class SafetyFilter:
         Filters two fixed random scenes of this horizon [steps] (at most WARM_UP_MAX_HORIZON: a 100-step
         warm-up would take ~30 s) and step [s]; at 6 x 0.5 s one is solved and one relaxed, so every
         compiled kernel runs. The results are discarded, and no later result depends on them
-        (safety.osqp_structure). With a time budget (`time_budget_ms`) it also builds every NLP structure
-        of this horizon (NLPBackend.build_all). Returns its wall time [ms]. Without it the first plan of a process
+        (safety.osqp_structure). With a time budget (`time_budget_ms`) or a compiled NLP (`nlp_compile`)
+        it also builds every NLP structure of this horizon (NLPBackend.build_all). Returns its wall time [ms]. Without it the first plan of a process
         carries ~1 s of loading in its `solve_ms`; structures of capacities the warm-up did not need are
         still built on first use (an NLP structure 0.1-1 s, an OSQP one about 1 ms)."""
         from safety.random_scene import random_scene
@@ -195,8 +195,10 @@ class SafetyFilter:
         for n_agents, near in WARM_UP_SCENES:
             self.filter(random_scene(rng, n_agents, 20, T=T, dt=dt, token="warm-up", near_fraction=near))
         fallback_warm_up()  # the braking profile's linear programme (safety.fallback), where a stop needs it
-        if self.config.time_budget_ms > 0 and hasattr(self.backend, "build_all"):
-            self.backend.build_all(int(horizon))  # no structure is built inside a plan's budget (NLP: ~3 s)
+        if (self.config.time_budget_ms > 0 or self.config.nlp_compile) and hasattr(self.backend, "build_all"):
+            # no structure is built inside a plan's budget (NLP: ~3 s) or compiled inside a plan's time (the
+            # first time per horizon ~150 s; later, from the cache, ~0.2 s)
+            self.backend.build_all(int(horizon))
         return 1e3 * (time.perf_counter() - start)
 
     def _result(self, inp, status, plan, v: Verification, raw_v: Verification, iterations, message, start

@@ -51,3 +51,14 @@ def test_without_a_compiler_the_nlp_still_solves_and_warns(tmp_path, monkeypatch
         _, out = _solve(cfg)
     assert out.iterations == plain.iterations and np.array_equal(out.plan, plain.plan)
     assert not list((tmp_path / "cache").glob("*.so"))
+
+
+@pytest.mark.slow
+@needs_gcc
+def test_the_warm_up_compiles_every_structure_of_the_horizon(tmp_path):
+    """So that no plan's `solve_ms` carries a compile (`vad filter` warms each process up)."""
+    from safety import SafetyFilter
+
+    f = SafetyFilter(FilterConfig(backend="nlp", nlp_compile=True, nlp_cache_dir=str(tmp_path)))
+    f.warm_up(horizon=1)
+    assert len(list(tmp_path.glob("safety_nlp_*.so"))) == len(f.backend._problems) == 8
