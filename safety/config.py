@@ -84,8 +84,8 @@ class FilterConfig:
     nlp_compile: bool = False
     nlp_cache_dir: str = ""
     # wall-clock budget of one plan's solve [ms]; 0 = none. Once it is spent the backend starts no new
-    # round (the first always runs) and IPOPT is stopped; the verification of what was found and the
-    # braking profile still follow, so `solve_ms` can exceed it by a few ms (docs/safety_filter.md)
+    # round and OSQP and IPOPT stop; the verification of what was found and the braking profile still
+    # follow, so `solve_ms` can exceed it by a few ms (docs/safety_filter.md)
     time_budget_ms: float = 0.0
 
     # --- fallback ------------------------------------------------------------------------------------

@@ -184,9 +184,10 @@ class SafetyFilter:
         warm-up would take ~30 s) and step [s]; at 6 x 0.5 s one is solved and one relaxed, so every
         compiled kernel runs. The results are discarded, and no later result depends on them
         (safety.osqp_structure). With a time budget (`time_budget_ms`) or a compiled NLP (`nlp_compile`)
-        it also builds every NLP structure of this horizon (NLPBackend.build_all). Returns its wall time [ms]. Without it the first plan of a process
-        carries ~1 s of loading in its `solve_ms`; structures of capacities the warm-up did not need are
-        still built on first use (an NLP structure 0.1-1 s, an OSQP one about 1 ms)."""
+        it also builds every NLP structure of this horizon (NLPBackend.build_all). Returns its wall time
+        [ms]. Without it the first plan of a process carries ~1 s of loading in its `solve_ms`; structures
+        of capacities the warm-up did not need are still built on first use (an NLP structure 0.1-1 s, an
+        OSQP one about 1 ms)."""
         from safety.random_scene import random_scene
 
         start = time.perf_counter()
@@ -197,7 +198,7 @@ class SafetyFilter:
         fallback_warm_up()  # the braking profile's linear programme (safety.fallback), where a stop needs it
         if (self.config.time_budget_ms > 0 or self.config.nlp_compile) and hasattr(self.backend, "build_all"):
             # no structure is built inside a plan's budget (NLP: ~3 s) or compiled inside a plan's time (the
-            # first time per horizon ~150 s; later, from the cache, ~0.2 s)
+            # first time per horizon ~150 s; later, from the cache, ~2.3 s)
             self.backend.build_all(int(horizon))
         return 1e3 * (time.perf_counter() - start)
 
@@ -211,7 +212,8 @@ class SafetyFilter:
                      ) -> list[FilterResult]:
         """Filter many plans with the same (warm) backend; `progress` shows a tqdm bar. `workers` > 1: that
         many processes, each with its own filter of this config (safety.parallel; the same results, in
-        order, unless a time budget is set; a custom backend object stays in this process, so it needs workers = 1)."""
+        order, unless a time budget is set; a custom backend object stays in this process, so it needs
+        workers = 1)."""
         items = list(inputs)
         if workers < 1:
             raise ValueError(f"workers = {workers} must be >= 1")

@@ -27,7 +27,7 @@ from safety.backend import SolveOutput
 from safety.linearize import Layout, Rows, linearize
 from safety.objective import cost_matrix
 from safety.prepare import Prepared
-from safety.qp_backend import CAPACITY_STEPS, QPBackend, layout_for
+from safety.qp_backend import QPBackend, agent_capacity, layout_for
 
 DELTA = 0.1  # [m] heading regularisation
 FAR_ROW = 4.0  # [m] separation rows this clear at the warm start are left out of the IPOPT round
@@ -186,6 +186,12 @@ def separation_values(plan: np.ndarray, rows: Rows, layout: Layout, rc: float) -
     return (a * c).sum(1) - (rot * he_rot + (1 - rot) * he_fix) - rows.sep_o
 
 
+def slot_capacity(need: int, slots: int) -> int:
+    """Row slots per pose of the packed structure for `need` rows at the busiest pose of a layout with
+    `slots` (rounded up to SLOT_STEPS, never above the layout's; 1 for none)."""
+    return min(next((c for c in SLOT_STEPS if c >= need), need), slots) if need else 1
+
+
 def pack_rows(rows: Rows, keep: np.ndarray, layout: Layout) -> tuple[Rows, Layout]:
     """The separation rows `keep` (R,) of `rows`, moved into the first slots of their pose (row order
     slot-major, as in safety.linearize), in a layout with just enough slots per pose (SLOT_STEPS); the
@@ -194,8 +200,7 @@ def pack_rows(rows: Rows, keep: np.ndarray, layout: Layout) -> tuple[Rows, Layou
     slots = layout.agent_slots + layout.boundary_slots
     k = keep.reshape(slots, G)
     rank = np.cumsum(k, axis=0) - 1  # (slots, G) the slot each kept row moves to
-    need = int(k.sum(0).max(initial=0))
-    cap = min(next((c for c in SLOT_STEPS if c >= need), need), slots) if need else 1  # never above the layout's
+    cap = slot_capacity(int(k.sum(0).max(initial=0)), slots)
     packed = Layout(layout.horizon, layout.substeps, cap, 0, layout.divider_slots)
     src = np.nonzero(k.reshape(-1))[0]
     dst = rank.reshape(-1)[src] * G + src % G
@@ -225,10 +230,10 @@ class NLPBackend:
         up to the largest layout's), so that none is built inside a plan's time budget (an IPOPT structure
         takes 0.1-1 s and cannot be interrupted). Returns how many were built."""
         cfg = self.cfg
-        # the layouts' slots per pose (safety.qp_backend.layout_for), and pack_rows's choice within them
-        totals = {max(1, min(c, cfg.max_agent_tracks)) + cfg.max_boundaries for c in CAPACITY_STEPS}
+        # every layout's slots per pose (safety.qp_backend.layout_for), and pack_rows's choice within them
+        totals = {agent_capacity(n, cfg) + cfg.max_boundaries for n in range(cfg.max_agent_tracks + 1)}
         built = 0
-        for cap in sorted({c for c in SLOT_STEPS if c < max(totals)} | totals):
+        for cap in sorted({slot_capacity(need, slots) for slots in totals for need in range(slots + 1)}):
             packed = Layout(horizon, cfg.substeps, cap, 0, cfg.max_dividers)
             if packed not in self._problems:
                 self._problems[packed] = _NLP(packed, cfg)

@@ -6,8 +6,11 @@ functions as C; compiled (gcc -O1) they are evaluated ~30% faster, with the same
 the same iterations to the same objective on replayed calls; docs/safety_filter.md). Compiling one
 structure takes 10-60 s, so each shared library is cached under a name that is the hash of the problem
 (CasADi's serialisation of its expression graph, which holds every number the structure was built with),
-CasADi's version, the compiler and its flags: a process loads what an earlier one compiled (~25 ms). Where there is no compiler, or it fails, a warning says so and the
-structure keeps CasADi's own evaluation: the filter still works, only slower.
+CasADi's version, the compiler and its flags: a process loads what an earlier one compiled. (The
+expression graph is still built in Python, for the key: the 8 structures of a 6-step horizon load from
+the cache in ~2.3 s, against ~2.6 s for CasADi's own structures.) Where there is no compiler, or it
+fails, a warning says so and the structure keeps CasADi's own evaluation: the filter still works, only
+slower.
 
 The cache directory is the user's (`nlp_cache_dir`, default $XDG_CACHE_HOME/vad-safety or
 ~/.cache/vad-safety, created 0700); a shared library there is loaded and run, so it must not be
@@ -55,6 +58,7 @@ def compiled_nlpsol(name: str, problem: dict, opts: dict, folder_setting: str = 
     where compiling fails (with a warning)."""
     compiler = shlex.split(os.environ.get("CC", "gcc"))
     folder = cache_dir(folder_setting)
+    plain = None  # CasADi's own structure, built only where the library must be compiled (or cannot be)
     try:
         folder.mkdir(parents=True, exist_ok=True, mode=0o700)
         # the key: the problem itself (CasADi's serialisation of its expression graph, every number in it;
@@ -64,7 +68,8 @@ def compiled_nlpsol(name: str, problem: dict, opts: dict, folder_setting: str = 
         lib = folder / f"{PREFIX}{key[:32]}.so"
         if not lib.is_file():
             with tempfile.TemporaryDirectory(dir=folder) as tmp:
-                src = _source(ca.nlpsol(name, "ipopt", problem, opts), Path(tmp), "nlp_source")
+                plain = ca.nlpsol(name, "ipopt", problem, opts)
+                src = _source(plain, Path(tmp), "nlp_source")
                 part = Path(tmp) / "nlp.so"
                 run = subprocess.run([*compiler, *FLAGS, str(src), "-o", str(part), "-lm"], capture_output=True,
                                      text=True, check=False)
@@ -75,4 +80,4 @@ def compiled_nlpsol(name: str, problem: dict, opts: dict, folder_setting: str = 
     except (OSError, RuntimeError) as e:
         warnings.warn(f"filter.nlp_compile: could not compile the NLP ({e}); CasADi's own evaluation is used",
                       RuntimeWarning, stacklevel=3)
-        return ca.nlpsol(name, "ipopt", problem, opts)
+        return plain if plain is not None else ca.nlpsol(name, "ipopt", problem, opts)

@@ -32,6 +32,8 @@ import osqp
 import scipy.sparse as sp
 
 NO_TIME_LIMIT = 1e10  # [s] OSQP's default time limit
+SOLVED = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
+UNFINISHED = (osqp.SolverStatus.OSQP_MAX_ITER_REACHED, osqp.SolverStatus.OSQP_TIME_LIMIT_REACHED)  # an iterate
 INF = osqp.constant("OSQP_INFTY")  # OSQP reads bounds beyond this as infinite; finite huge ones hurt its scaling
 
 

@@ -17,15 +17,13 @@ import numpy as np
 from safety.infeasibility import certainly_infeasible
 from safety.linearize import Layout, linearize
 from safety.objective import step_cost_matrix
-from safety.osqp_structure import TrustRegionQP
+from safety.osqp_structure import SOLVED, UNFINISHED, TrustRegionQP
 from safety.prepare import Prepared
 from safety.row_packing import binding_rows, pack, row_capacity
 from safety.slack_prices import SOFT_ITER_FACTOR, slack_prices
 
 EXTEND = 30.0  # [m] straight extension beyond the raw path's end
 HARD_EPS = 1e-4  # OSQP tolerance of the hard re-timing problem
-SOLVED = (1, 2)  # OSQP status values: solved, solved inaccurately
-UNFINISHED = (7, 8)  # the iteration or time limit: a soft solve's iterate is still a candidate
 SOFT_RADIUS = 4.0  # [m] trust region of a minimum-violation re-timing round
 
 
@@ -97,6 +95,7 @@ def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_
             if key not in problems:
                 problems[key] = path_problem(layout, cfg, soft, cap)
             res = problems[key].solve(s_raw, A_p, l_p, s, rad, price_p, prep.deadline)
+            # a soft solve stopped at the iteration or time limit is still a candidate
             if res.info.status_val in SOLVED or (soft and res.info.status_val in UNFINISHED):
                 break
             res = None

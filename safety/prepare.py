@@ -55,11 +55,10 @@ def _ego_pose_points(inp: FilterInput) -> np.ndarray:
 def _point_reach(q, centres, c0x, c0y, hl, hw):
     """Per map point q (N, 2): the distance [m] to the nearest footprint centre of `centres` (K, 2), and
     the signed distance from the ego box at t0 (centre (c0x, c0y), heading +x, half sizes hl, hw) to it:
-    the arithmetic of numpy's norm and of safety.separation.point_separation, compiled (one pass)."""
+    the results of numpy's norm and of safety.separation.point_separation, compiled (one pass)."""
     n, k = q.shape[0], centres.shape[0]
     near = np.empty(n)
     d0 = np.empty(n)
-    c, s = math.cos(0.0), math.sin(0.0)
     for i in range(n):
         best = np.inf
         for j in range(k):
@@ -68,9 +67,9 @@ def _point_reach(q, centres, c0x, c0y, hl, hw):
             if r < best:
                 best = r
         near[i] = best
-        ex, ey = q[i, 0] - c0x, q[i, 1] - c0y
-        lx, ly = c * ex + s * ey, -s * ex + c * ey
-        ax, ay = abs(lx) - hl, abs(ly) - hw
+        # the box is axis-aligned: its local frame is the world's (point_separation's rotation by
+        # cos 0 = 1, sin 0 = 0 leaves every number as it is)
+        ax, ay = abs(q[i, 0] - c0x) - hl, abs(q[i, 1] - c0y) - hw
         ox, oy = max(ax, 0.0), max(ay, 0.0)
         out = math.sqrt(ox * ox + oy * oy)
         d0[i] = max(ax, ay) if out <= 1e-12 else out

@@ -19,7 +19,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import osqp
 
 from safety.backend import SolveOutput
 from safety.infeasibility import certainly_infeasible
@@ -27,26 +26,31 @@ from safety.kinematic_rows import kinematic_rows
 from safety.linearize import Layout, Rows, linearize
 from safety.linearize_kernels import direction_matrix, separation_matrix
 from safety.objective import cost_matrix, difference_matrix
-from safety.osqp_structure import TrustRegionQP
+from safety.osqp_structure import SOLVED, UNFINISHED, TrustRegionQP
 from safety.path_speed import retime_along_path
 from safety.prepare import Prepared
 from safety.row_packing import binding_rows, pack, row_capacity
 from safety.slack_prices import SOFT_ITER_FACTOR, slack_prices
 
-OK_STATUS = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
+OK_STATUS = SOLVED
 # the soft problem always has a solution; an unfinished one is still a candidate (the verifier decides)
-SOFT_OK = OK_STATUS + (osqp.SolverStatus.OSQP_MAX_ITER_REACHED, osqp.SolverStatus.OSQP_TIME_LIMIT_REACHED)
+SOFT_OK = SOLVED + UNFINISHED
 
 
 CAPACITY_STEPS = (2, 4, 8, 16, 32, 64)  # agent-track capacities of the cached structures
 
 
-def layout_for(T: int, prep: Prepared, cfg) -> Layout:
-    """The structure for this scene: agent capacity rounded up to a cached step, capped by the config."""
-    need = min(len(prep.tracks), cfg.max_agent_tracks)
+def agent_capacity(tracks: int, cfg) -> int:
+    """Agent-track slots of the structure for `tracks` kept tracks: rounded up to a cached step, capped by
+    the config."""
+    need = min(tracks, cfg.max_agent_tracks)
     cap = next((c for c in CAPACITY_STEPS if c >= need), need)
-    cap = max(1, min(cap, cfg.max_agent_tracks))
-    return Layout(T, cfg.substeps, cap, cfg.max_boundaries, cfg.max_dividers)
+    return max(1, min(cap, cfg.max_agent_tracks))
+
+
+def layout_for(T: int, prep: Prepared, cfg) -> Layout:
+    """The structure for this scene (agent_capacity of its kept tracks)."""
+    return Layout(T, cfg.substeps, agent_capacity(len(prep.tracks), cfg), cfg.max_boundaries, cfg.max_dividers)
 
 
 def constraint_rows(prep: Prepared, plan: np.ndarray, rows: Rows, layout: Layout, cfg

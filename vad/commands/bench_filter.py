@@ -321,9 +321,9 @@ def run(args: argparse.Namespace) -> int:
         return 2
     try:
         budgets = [float(x) for x in args.budgets.split(",") if x.strip()]
+        if any(not x > 0 for x in budgets):
+            raise ValueError
     except ValueError:
-        budgets = [-1.0]
-    if any(not x > 0 for x in budgets):
         print(f"vad bench filter: --budgets {args.budgets!r}: comma-separated times in ms, each > 0", file=sys.stderr)
         return 2
     report: dict = {"config": dataclasses.asdict(base), "cases": []}
