@@ -83,9 +83,11 @@ class FilterConfig:
     # on first use (safety.nlp_compile); without a compiler, CasADi's own evaluation with a warning
     nlp_compile: bool = False
     nlp_cache_dir: str = ""
-    # wall-clock budget of one plan's solve [ms]; 0 = none. Once it is spent the backend starts no new
-    # round and OSQP and IPOPT stop; the verification of what was found and the braking profile still
-    # follow, so `solve_ms` can exceed it by a few ms (docs/safety_filter.md)
+    # wall-clock budget of one plan's call [ms]; 0 = none. The search stops early enough that verifying a
+    # candidate and braking still fit (safety.time_budget): no new round, OSQP and IPOPT stopped; a
+    # candidate whose verification no longer fits is dropped. `solve_ms` stays within it but for a
+    # verification that has begun, and a budget below about two verifications (2-6 ms) is exceeded by
+    # them (docs/safety_filter.md)
     time_budget_ms: float = 0.0
 
     # --- fallback ------------------------------------------------------------------------------------

@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Iterable
+from dataclasses import replace
 
 import numpy as np
 
@@ -34,6 +35,7 @@ from safety.kinematics import kinematic_excess, kinematic_violations
 from safety.poses import trajectory
 from safety.prepare import prepare
 from safety.result import FilterResult, FilterStatus, Margins
+from safety.time_budget import TimeBudget
 from safety.tracks import agent_tracks
 from safety.validate import validate_input
 
@@ -76,7 +78,9 @@ class SafetyFilter:
         name = self.backend.name
         raw = np.asarray(inp.plan, np.float64)
         tracks = agent_tracks(inp, cfg)
+        t_verify = time.perf_counter()
         raw_v = verify(inp, raw, cfg, tracks)
+        budget = TimeBudget.start(start, cfg.time_budget_ms, time.perf_counter() - t_verify)
         if raw_v.ok:
             return FilterResult(inp.token, name, FilterStatus.UNCHANGED, trajectory(inp.plan, inp.dt), False,
                                 1e3 * (time.perf_counter() - start), 0, raw_v.margins, raw_v.margins,
@@ -89,39 +93,49 @@ class SafetyFilter:
         undrivable: list[np.ndarray] = []
         defer = cfg.kinematics and raw_v.kinematics_ok
         raw_collides = self._collides(raw_v)
-        deadline = start + 1e-3 * cfg.time_budget_ms if cfg.time_budget_ms > 0 else math.inf
+        # under a time budget the braking profile (0.1-4 ms) is made first, so that only verifications
+        # remain once the search ends (safety.time_budget); without one it is made only where needed
+        brake = self._braking(inp, raw) if budget.limited else None
+        searched, cut = False, False  # the search ran; it was cut short by the budget
+        search_end = budget.search_end()
         try:
-            prep = prepare(inp, cfg, tracks, deadline)
-            out = self.backend.solve(prep, cfg)
-            iterations = out.iterations
-            note = out.message
-            more = out.more
-            if out.converged:
-                for plan in (out.plan,) + tuple(out.earlier):  # an SQP round can overshoot: earlier ones too
-                    if np.all(np.isfinite(plan)):
+            if time.perf_counter() < search_end or not budget.limited:
+                searched = True
+                prep = prepare(inp, cfg, tracks, search_end)
+                out = self.backend.solve(prep, cfg)
+                cut = time.perf_counter() >= search_end
+                iterations = out.iterations
+                note = out.message
+                more = out.more
+                if out.converged:
+                    for plan in (out.plan,) + tuple(out.earlier):  # an SQP round can overshoot: earlier too
+                        if not np.all(np.isfinite(plan)):
+                            continue
                         kin = kinematic_violations(plan, inp.dt, inp.ego.speed, inp.ego.accel, cfg,
                                                    cfg.tolerance) if defer else None
                         if kin and (not raw_collides or self._far_from_drivable(inp, plan)):
                             undrivable.append(plan)
                             continue
-                        v = verify(inp, plan, cfg, tracks, kin)
+                        v = self._verify_in_budget(inp, plan, tracks, budget, kin)
+                        if v is None:
+                            continue
                         candidates.append((plan, v))
                         if v.ok:
                             return self._result(inp, FilterStatus.SOLVED, plan, v, raw_v, iterations, "", start)
         except Exception as e:  # never raise: a backend failure becomes a fallback
             note = f"{type(e).__name__}: {e}"
-        # the budget ran out while the backend searched: it may have stopped early (cfg.time_budget_ms)
-        spent = f"; the time budget ({cfg.time_budget_ms:g} ms) ran out during the search" \
-            if time.perf_counter() >= deadline else ""
-        brake = braking_plan(raw, inp.dt, inp.ego.speed, cfg.fallback_decel, inp.ego.accel, cfg.max_jerk)
+        if brake is None:
+            brake = self._braking(inp, raw)
         brake_v = verify(inp, brake, cfg, tracks)
-        if brake_v.ok and more is not None and time.perf_counter() < deadline:
+        if brake_v.ok and more is not None and time.perf_counter() < search_end:
             # braking passes, so a safe re-timing of the raw path exists: the backend's further candidates
             # may find one closer to the raw plan than braking
             try:
                 for plan in more():
                     if np.all(np.isfinite(plan)):
-                        v = verify(inp, plan, cfg, tracks)
+                        v = self._verify_in_budget(inp, plan, tracks, budget, braking_pending=False)
+                        if v is None:
+                            continue
                         candidates.append((plan, v))
                         if v.ok:
                             return self._result(inp, FilterStatus.SOLVED, plan, v, raw_v, iterations, "", start)
@@ -130,9 +144,18 @@ class SafetyFilter:
         if not candidates and undrivable and self._rank(brake_v) < self._rank(raw_v):
             # braking is returned and its message names the best plan found: only undrivable ones were
             try:
-                candidates = [(plan, verify(inp, plan, cfg, tracks)) for plan in undrivable]
+                checked = [(plan, self._verify_in_budget(inp, plan, tracks, budget, braking_pending=False))
+                           for plan in undrivable]
+                candidates = [(plan, v) for plan, v in checked if v is not None]
             except Exception as e:  # never raise
                 note = f"{type(e).__name__}: {e}"
+        # the budget ran out (cfg.time_budget_ms): the search may have stopped early, candidates unverified
+        spent = ""
+        if budget.limited and (not searched or cut or budget.skipped):
+            spent = f"; the time budget ({cfg.time_budget_ms:g} ms) ran out " + \
+                ("during the search" if searched else "before the search")
+            if budget.skipped:
+                spent += f" ({budget.skipped} candidate{'s' if budget.skipped > 1 else ''} left unverified)"
         # on ties the raw plan, then the earliest candidate, then braking
         options = [(raw, raw_v), *candidates, (brake, brake_v)]
         pick = min(options, key=lambda o: self._rank(o[1]))
@@ -161,6 +184,21 @@ class SafetyFilter:
         return self._result(inp, FilterStatus.RELAXED, plan, v, raw_v, iterations, why + "; ".join(v.failures) + spent,
                             start)
 
+    def _braking(self, inp: FilterInput, raw: np.ndarray) -> np.ndarray:
+        cfg = self.config
+        return braking_plan(raw, inp.dt, inp.ego.speed, cfg.fallback_decel, inp.ego.accel, cfg.max_jerk)
+
+    def _verify_in_budget(self, inp: FilterInput, plan: np.ndarray, tracks, budget: TimeBudget, kin=None,
+                          braking_pending: bool = True) -> Verification | None:
+        """The candidate's verification, or None where it no longer fits the time budget (counted)."""
+        if not budget.fits(braking_pending):
+            budget.skipped += 1
+            return None
+        t = time.perf_counter()
+        v = verify(inp, plan, self.config, tracks, kin)
+        budget.measured(time.perf_counter() - t)
+        return v
+
     def _rank(self, v: Verification) -> tuple[bool, float]:
         """Lower ranks better: (a kinematic limit broken, summed constraint shortfall)."""
         return (self.config.kinematics and not v.kinematics_ok, v.shortfall)
@@ -183,9 +221,10 @@ class SafetyFilter:
         Filters two fixed random scenes of this horizon [steps] (at most WARM_UP_MAX_HORIZON: a 100-step
         warm-up would take ~30 s) and step [s]; at 6 x 0.5 s one is solved and one relaxed, so every
         compiled kernel runs. The results are discarded, and no later result depends on them
-        (safety.osqp_structure). With a time budget (`time_budget_ms`) or a compiled NLP (`nlp_compile`)
-        it also builds every NLP structure of this horizon (NLPBackend.build_all). Returns its wall time
-        [ms]. Without it the first plan of a process carries ~1 s of loading in its `solve_ms`; structures
+        (safety.osqp_structure); they run without the time budget, so that every kernel loads here. With a
+        time budget (`time_budget_ms`) or a compiled NLP (`nlp_compile`) it also builds every problem
+        structure of this horizon (`build_all`: the QP's OSQP ones, ~0.15 s; the NLP's, ~3 s). Returns its
+        wall time [ms]. Without it the first plan of a process carries ~1 s of loading in its `solve_ms`; structures
         of capacities the warm-up did not need are still built on first use (an NLP structure 0.1-1 s, an
         OSQP one about 1 ms)."""
         from safety.random_scene import random_scene
@@ -193,11 +232,18 @@ class SafetyFilter:
         start = time.perf_counter()
         rng = np.random.default_rng(WARM_UP_SEED)
         T = max(1, min(int(horizon), WARM_UP_MAX_HORIZON))
-        for n_agents, near in WARM_UP_SCENES:
-            self.filter(random_scene(rng, n_agents, 20, T=T, dt=dt, token="warm-up", near_fraction=near))
+        config = self.config
+        # without the time budget: a budget could cut the search short, and its kernels would then load
+        # (~0.1 s) inside the first plan that needs them
+        self.config = replace(config, time_budget_ms=0.0)
+        try:
+            for n_agents, near in WARM_UP_SCENES:
+                self.filter(random_scene(rng, n_agents, 20, T=T, dt=dt, token="warm-up", near_fraction=near))
+        finally:
+            self.config = config
         fallback_warm_up()  # the braking profile's linear programme (safety.fallback), where a stop needs it
         if (self.config.time_budget_ms > 0 or self.config.nlp_compile) and hasattr(self.backend, "build_all"):
-            # no structure is built inside a plan's budget (NLP: ~3 s) or compiled inside a plan's time (the
+            # no structure is built inside a plan's budget (QP ~0.15 s, NLP ~3 s) or compiled inside a plan's time (the
             # first time per horizon ~150 s; later, from the cache, ~2.3 s)
             self.backend.build_all(int(horizon))
         return 1e3 * (time.perf_counter() - start)

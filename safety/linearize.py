@@ -204,7 +204,9 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
                                          _starts(prep, "boundaries", mp))
         bound = _cached_bound(prep, ("boundary_bound", layout.substeps), mp.h0[None, :], times.reshape(-1, 1),
                               cfg)  # (T S, E)
-        rank = np.argsort(per - bound, axis=-1)[:, :Cb]  # (T S, k) the nearest polylines first
+        # (T S, k) the nearest polylines first; contiguous whether or not the slice cuts (one compiled
+        # signature, which the warm-up loads)
+        rank = np.ascontiguousarray(np.argsort(per - bound, axis=-1)[:, :Cb])
         # the local half-plane of the polyline, on the side the ego started from: a plan that has already
         # crossed is pulled back rather than pushed on (the point's own gradient would point away)
         boundary_slots(rank, best, bound, mp.points, mp.normals, cfg.boundary_margin, buf,

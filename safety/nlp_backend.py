@@ -228,11 +228,12 @@ class NLPBackend:
     def build_all(self, horizon: int) -> int:
         """Build every structure a plan of this horizon [steps] can need (each row-slot count of SLOT_STEPS
         up to the largest layout's), so that none is built inside a plan's time budget (an IPOPT structure
-        takes 0.1-1 s and cannot be interrupted). Returns how many were built."""
+        takes 0.1-1 s and cannot be interrupted), and the QP warm start's (QPBackend.build_all). Returns how many
+        were built."""
         cfg = self.cfg
+        built = self.qp.build_all(horizon)  # the QP's warm start runs inside the budget too
         # every layout's slots per pose (safety.qp_backend.layout_for), and pack_rows's choice within them
         totals = {agent_capacity(n, cfg) + cfg.max_boundaries for n in range(cfg.max_agent_tracks + 1)}
-        built = 0
         for cap in sorted({slot_capacity(need, slots) for slots in totals for need in range(slots + 1)}):
             packed = Layout(horizon, cfg.substeps, cap, 0, cfg.max_dividers)
             if packed not in self._problems:

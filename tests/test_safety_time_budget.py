@@ -1,5 +1,5 @@
-"""`time_budget_ms`: once a plan's time budget is spent the backends start no new round, OSQP and IPOPT
-stop, and the wrapper still verifies what it returns. Timing-free checks: a deadline already passed, or
+"""`time_budget_ms`: the search ends early enough that the verifications after it fit, the backends start no
+new round after that, OSQP and IPOPT stop, and the wrapper still verifies what it returns. Timing-free checks: a deadline already passed, or
 none; the wall-time figures are the benchmark's (`vad bench filter --budgets`)."""
 
 import math
@@ -16,6 +16,7 @@ from safety.prepare import prepare
 from safety.qp_backend import QPBackend
 from safety.random_scene import random_scene
 from safety.result import FilterStatus
+from safety.time_budget import TimeBudget
 
 
 def _scene(index: int = 4):
@@ -96,3 +97,60 @@ def test_the_warm_up_builds_every_nlp_structure_a_budgeted_plan_can_need():
     for agents in (4, 16, 32, 64):
         f.filter(random_scene(rng, agents, 20, near_fraction=0.5))
     assert set(f.backend._problems) == built
+
+
+def test_the_search_ends_early_enough_for_the_verifications_after_it():
+    """The budget bounds the whole call: the search stops two verifications (one candidate, braking) early,
+    each estimated by the last one measured; without a budget nothing is limited."""
+    b = TimeBudget.start(100.0, 20.0, 0.003)
+    assert b.limited and b.end == pytest.approx(100.02) and b.search_end() == pytest.approx(100.014)
+    free = TimeBudget.start(100.0, 0.0, 0.003)
+    assert not free.limited and free.search_end() == math.inf and free.fits()
+    now = time.perf_counter()
+    b = TimeBudget(end=now + 0.5, verify_s=0.2)
+    assert b.fits() and b.fits(braking_pending=False)  # 0.4 s and 0.2 s fit in 0.5 s
+    b.measured(0.3)
+    assert not b.fits() and b.fits(braking_pending=False)  # 0.6 s does not, 0.3 s does
+
+
+def test_candidates_that_no_longer_fit_are_dropped_and_the_message_says_so(monkeypatch):
+    """A candidate is returned only verified: where its verification no longer fits the budget it is left
+    out, and the result (braking or the raw plan here) is verified, with a message that counts it."""
+    inp = _scene()
+    cfg = FilterConfig(time_budget_ms=1e6)
+    monkeypatch.setattr(TimeBudget, "fits", lambda self, braking_pending=True: False)
+    r = SafetyFilter(cfg).filter(inp)
+    assert r.status in (FilterStatus.FALLBACK, FilterStatus.RELAXED)
+    assert "candidate" in r.message and "left unverified" in r.message
+    assert r.margins == verify(inp, r.trajectory[:, :2], cfg).margins
+
+
+def test_a_budget_too_small_for_the_search_skips_it():
+    cfg = FilterConfig(time_budget_ms=1e-6)
+    r = SafetyFilter(cfg).filter(_scene())
+    assert r.iterations == 0 and "ran out before the search" in r.message
+
+
+def test_the_warm_up_under_a_budget_leaves_nothing_to_load_or_build_inside_a_plan(monkeypatch):
+    """Under a budget the warm-up filters without it (every compiled kernel loads) and builds every OSQP
+    structure; varied scenes afterwards load no compiled code and build no structure inside their time."""
+    import numba.core.dispatcher as dispatcher
+
+    cfg = FilterConfig(time_budget_ms=1e6)
+    f = SafetyFilter(cfg)
+    f.warm_up()
+    built = (set(f.backend._problems), set(f.backend._path_problems))
+    loaded = []
+    orig = dispatcher.Dispatcher._compile_for_args
+
+    def spy(self, *args, **kwargs):
+        loaded.append(self.py_func.__name__)
+        return orig(self, *args, **kwargs)
+
+    monkeypatch.setattr(dispatcher.Dispatcher, "_compile_for_args", spy)
+    rng = np.random.default_rng(11)
+    for agents in (0, 3, 8, 32, 64):
+        for n_map in (0, 5, 20, 100):  # more boundaries than slots and fewer (the slice of the nearest)
+            f.filter(random_scene(rng, agents, n_map, near_fraction=0.3))
+    assert loaded == []
+    assert (set(f.backend._problems), set(f.backend._path_problems)) == built
