@@ -101,7 +101,7 @@ class SafetyFilter:
         try:
             if time.perf_counter() < search_end or not budget.limited:
                 searched = True
-                prep = prepare(inp, cfg, tracks, search_end)
+                prep = prepare(inp, cfg, tracks, search_end, budget.verify_s if budget.limited else 0.0)
                 out = self.backend.solve(prep, cfg)
                 cut = time.perf_counter() >= search_end
                 iterations = out.iterations
@@ -116,7 +116,8 @@ class SafetyFilter:
                         if kin and (not raw_collides or self._far_from_drivable(inp, plan)):
                             undrivable.append(plan)
                             continue
-                        v = self._verify_in_budget(inp, plan, tracks, budget, kin)
+                        # the first candidate is verified even where the search ran into its reserve
+                        v = self._verify_in_budget(inp, plan, tracks, budget, kin, first=not candidates)
                         if v is None:
                             continue
                         candidates.append((plan, v))
@@ -152,10 +153,10 @@ class SafetyFilter:
         # the budget ran out (cfg.time_budget_ms): the search may have stopped early, candidates unverified
         spent = ""
         if budget.limited and (not searched or cut or budget.skipped):
-            spent = f"; the time budget ({cfg.time_budget_ms:g} ms) ran out " + \
-                ("during the search" if searched else "before the search")
-            if budget.skipped:
-                spent += f" ({budget.skipped} candidate{'s' if budget.skipped > 1 else ''} left unverified)"
+            left = f"{budget.skipped} candidate{'s' if budget.skipped > 1 else ''} left unverified"
+            spent = f"; the time budget ({cfg.time_budget_ms:g} ms) " + (
+                "ran out before the search" if not searched else
+                "ran out during the search" + (f" ({left})" if budget.skipped else "") if cut else left)
         # on ties the raw plan, then the earliest candidate, then braking
         options = [(raw, raw_v), *candidates, (brake, brake_v)]
         pick = min(options, key=lambda o: self._rank(o[1]))
@@ -189,9 +190,10 @@ class SafetyFilter:
         return braking_plan(raw, inp.dt, inp.ego.speed, cfg.fallback_decel, inp.ego.accel, cfg.max_jerk)
 
     def _verify_in_budget(self, inp: FilterInput, plan: np.ndarray, tracks, budget: TimeBudget, kin=None,
-                          braking_pending: bool = True) -> Verification | None:
-        """The candidate's verification, or None where it no longer fits the time budget (counted)."""
-        if not budget.fits(braking_pending):
+                          braking_pending: bool = True, first: bool = False) -> Verification | None:
+        """The candidate's verification, or None where it no longer fits the time budget (counted); the
+        `first` candidate of the search always (the search's reserve was made for it)."""
+        if not first and not budget.fits(braking_pending):
             budget.skipped += 1
             return None
         t = time.perf_counter()

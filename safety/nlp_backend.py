@@ -12,7 +12,8 @@ the rows that can bind. One `nlpsol` (expand=True, SX) per (horizon, row slots p
 numbers as parameters; each call only passes new parameter values, bounds and the warm start. IPOPT from a cold start at the raw
 plan fails on hard scenes; from the QP solution it converges. The QP's plans stay behind the NLP's own as
 candidates for the wrapper's verification (where IPOPT fails, the message says so). Under a time budget
-(`prep.deadline`) IPOPT is skipped once it is spent and stopped at it (an iteration callback).
+(`prep.deadline`) IPOPT ends early enough that the QP's plans can still be verified (`prep.verify_s` each):
+it is skipped where that time is spent and stopped before an iteration would cross it (a callback).
 """
 
 from __future__ import annotations
@@ -45,14 +46,24 @@ def _sabs(x):
 
 
 class _Deadline(ca.Callback):
-    """IPOPT's iteration callback that stops it once `deadline` (time.perf_counter()) has passed: the time
-    budget (cfg.time_budget_ms). Attached only where a budget is set (a Python call per iteration, ~0.08 ms)."""
+    """IPOPT's iteration callback that stops it where the next iteration would end past `deadline`
+    (time.perf_counter(); the time budget, cfg.time_budget_ms): the last iteration's time estimates the next
+    one's (at the first call of a solve, only a deadline already passed stops it). Attached only where a
+    budget is set (a Python call per iteration, ~0.08 ms). Setting `deadline` starts a new solve."""
 
     def __init__(self, nx: int, ng: int, n_par: int):
         ca.Callback.__init__(self)
         self.sizes = {"x": nx, "lam_x": nx, "g": ng, "lam_g": ng, "lam_p": n_par, "f": 1}
-        self.deadline = float("inf")
+        self._deadline, self._last = float("inf"), None
         self.construct("safety_nlp_deadline", {})
+
+    @property
+    def deadline(self) -> float:
+        return self._deadline
+
+    @deadline.setter
+    def deadline(self, value: float) -> None:
+        self._deadline, self._last = float(value), None
 
     def get_n_in(self):
         return ca.nlpsol_n_out()
@@ -71,7 +82,10 @@ class _Deadline(ca.Callback):
         return ca.Sparsity.dense(n) if n else ca.Sparsity(0, 0)
 
     def eval(self, arg):
-        return [1 if time.perf_counter() >= self.deadline else 0]
+        now = time.perf_counter()
+        step = 0.0 if self._last is None else now - self._last
+        self._last = now
+        return [1 if now + step >= self._deadline else 0]
 
 
 class _NLP:
@@ -249,8 +263,12 @@ class NLPBackend:
         warm = self.qp.solve(prep, cfg)
         plan = warm.plan if warm.converged else raw.copy()
         iterations, plans, ok, msg = warm.iterations, [], False, ""
+        # the QP's plans stay candidates behind the NLP's own (the wrapper verifies every one)
+        qp_plans = ((warm.plan,) if warm.converged else ()) + tuple(warm.earlier)
+        # under a time budget IPOPT leaves the time to verify them: never worse than the QP in the same budget
+        deadline = prep.deadline - len(qp_plans) * prep.verify_s
         for _ in range(2):  # outer rounds: rows re-chosen around the NLP's own solution
-            if time.perf_counter() >= prep.deadline:
+            if time.perf_counter() >= deadline:
                 msg = "ipopt: the time budget was spent"
                 break  # the time budget is spent (cfg.time_budget_ms): no new round
             rows = linearize(prep, plan, cfg, layout)
@@ -259,8 +277,8 @@ class NLPBackend:
             # the others are packed into a structure with as few row slots as they need
             near = rows.sep_on & (separation_values(plan, rows, layout, inp.ego.rear_axle_to_center) <= FAR_ROW)
             rows, packed = pack_rows(rows, near, layout)
-            if packed not in self._problems:
-                self._problems[packed] = _NLP(packed, cfg)
+            if packed not in self._problems:  # the backend's own config: a structure outlives this call
+                self._problems[packed] = _NLP(packed, self.cfg)
             nlp = self._problems[packed]
             par = nlp.params(raw, rows, inp)
             g0 = np.asarray(nlp.g_fun(plan.reshape(-1), par)).reshape(-1)
@@ -274,7 +292,7 @@ class NLPBackend:
             # rows without an obstacle: their slack is fixed at 0 (IPOPT then drops it from the problem)
             ubx = np.concatenate([np.full(2 * T, np.inf), np.where(on, np.inf, 0.0)])
             if nlp.deadline is not None:
-                nlp.deadline.deadline = prep.deadline
+                nlp.deadline.deadline = deadline
             res = nlp.solver(x0=x0, p=par, lbg=lbg, ubg=np.inf, lbx=lbx, ubx=ubx)
             stats = nlp.solver.stats()
             iterations += int(stats.get("iter_count", 0))
@@ -289,8 +307,6 @@ class NLPBackend:
             plan = new
             if step < 1e-3:
                 break
-        # the QP's plans stay candidates behind the NLP's own (the wrapper verifies every one)
-        qp_plans = ((warm.plan,) if warm.converged else ()) + tuple(warm.earlier)
         if not plans:
             return SolveOutput(warm.plan, iterations, np.inf, warm.converged, f"{msg}; kept the QP warm start",
                                qp_plans[1:], warm.more)

@@ -41,6 +41,7 @@ class Prepared:
     dividers: MapPoints
     h0_direction: float  # t0 heading margin [rad] (inf where no divider is near)
     deadline: float = math.inf  # time.perf_counter() after which a backend starts no new round (time_budget_ms)
+    verify_s: float = 0.0  # [s] under a budget, the wrapper's estimate of one candidate's verification after it
     cache: dict = field(default_factory=dict, compare=False, repr=False)  # plan-independent values, per scene
 
 
@@ -96,7 +97,8 @@ def _map_points(inp: FilterInput, label: int, cfg, centres: np.ndarray, reach: f
     return MapPoints(q[near], tan, nrm * side[:, None], element, h0, int(has.sum()))
 
 
-def prepare(inp: FilterInput, cfg, tracks: Tracks | None = None, deadline: float = math.inf) -> Prepared:
+def prepare(inp: FilterInput, cfg, tracks: Tracks | None = None, deadline: float = math.inf,
+            verify_s: float = 0.0) -> Prepared:
     ego = inp.ego
     centres = _ego_pose_points(inp)  # (T+1, 2)
     half_diag = 0.5 * np.hypot(ego.length, ego.width)
@@ -133,4 +135,4 @@ def prepare(inp: FilterInput, cfg, tracks: Tracks | None = None, deadline: float
             per_elem = np.full(div.count, np.inf)
             np.minimum.at(per_elem, div.element[near], np.where(d0[near] <= cfg.divider_radius, err, np.inf))
             h0_dir = float(cfg.max_heading_error - per_elem[np.isfinite(per_elem)].max())
-    return Prepared(inp, tracks, np.asarray(h0, np.float64), bnd, div, h0_dir, deadline)
+    return Prepared(inp, tracks, np.asarray(h0, np.float64), bnd, div, h0_dir, deadline, verify_s)

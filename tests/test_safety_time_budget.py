@@ -114,14 +114,22 @@ def test_the_search_ends_early_enough_for_the_verifications_after_it():
 
 
 def test_candidates_that_no_longer_fit_are_dropped_and_the_message_says_so(monkeypatch):
-    """A candidate is returned only verified: where its verification no longer fits the budget it is left
-    out, and the result (braking or the raw plan here) is verified, with a message that counts it."""
-    inp = _scene()
+    """A candidate is returned only verified: the search's first one always is (the reserve was made for
+    it), a later one whose verification no longer fits is left out, and the message counts those."""
+    rng = np.random.default_rng(32020)
+    inp = [random_scene(rng, 32, 20, token=f"a{i}", near_fraction=0.15) for i in range(2)][1]  # no safe plan
     cfg = FilterConfig(time_budget_ms=1e6)
+    out = QPBackend(cfg).solve(prepare(inp, cfg), cfg)
+    assert out.converged and len(out.earlier) >= 2
+    free = SafetyFilter(cfg).filter(inp)
+    assert free.status == FilterStatus.RELAXED and "left unverified" not in free.message
     monkeypatch.setattr(TimeBudget, "fits", lambda self, braking_pending=True: False)
     r = SafetyFilter(cfg).filter(inp)
     assert r.status in (FilterStatus.FALLBACK, FilterStatus.RELAXED)
-    assert "candidate" in r.message and "left unverified" in r.message
+    left = int(r.message.split("the time budget (1e+06 ms) ")[1].split(" candidate")[0])
+    assert 1 <= left <= len(out.earlier)  # every later one that is drivable
+    if r.status == FilterStatus.RELAXED:  # then the one candidate verified: one of the search's
+        assert any(np.array_equal(r.trajectory[:, :2], p) for p in (out.plan, *out.earlier))
     assert r.margins == verify(inp, r.trajectory[:, :2], cfg).margins
 
 
