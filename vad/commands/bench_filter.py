@@ -258,9 +258,10 @@ def _plot_budgets(cases: list[dict], path: Path) -> None:
         ax.set_xlabel("time budget [ms] (filter.time_budget_ms)")
         ax.set_title(title, fontsize=10)
         ax.grid(alpha=0.3)
-    axes[0].set_yscale("log")
-    axes[1].set_yscale("log")
-    axes[2].legend(fontsize=7)
+    for ax in axes[:2]:  # the bound itself: a plan's wall time should stay at or under its budget
+        ax.plot(range(len(budgets)), budgets, "k--", lw=1, label="the budget")
+        ax.set_yscale("log")
+    axes[1].legend(fontsize=7)
     fig.suptitle("safety filter: latency, feasibility and collisions under a time budget (random scenes)", fontsize=11)
     fig.tight_layout()
     tmp = path.with_name(path.stem + ".tmp.png")
