@@ -162,3 +162,17 @@ def test_the_warm_up_under_a_budget_leaves_nothing_to_load_or_build_inside_a_pla
             f.filter(random_scene(rng, agents, n_map, near_fraction=0.3))
     assert loaded == []
     assert (set(f.backend._problems), set(f.backend._path_problems)) == built
+
+
+def test_ipopt_stops_before_an_iteration_would_cross_the_deadline():
+    """The callback estimates the next iteration by the last one: 0.6 s since the last call, with 1 s to
+    the deadline from the first, stops; the first call of a solve stops only past the deadline."""
+    from safety.nlp_backend import _Deadline
+
+    cb = _Deadline(2, 1, 1)
+    cb.deadline = time.perf_counter() + 1.0
+    assert cb.eval([]) == [0]
+    time.sleep(0.6)
+    assert cb.eval([]) == [1]
+    cb.deadline = time.perf_counter() + 1.0  # a new solve: no estimate yet
+    assert cb.eval([]) == [0]
