@@ -153,10 +153,11 @@ class SafetyFilter:
         # the budget ran out (cfg.time_budget_ms): the search may have stopped early, candidates unverified
         spent = ""
         if budget.limited and (not searched or cut or budget.skipped):
-            left = f"{budget.skipped} candidate{'s' if budget.skipped > 1 else ''} left unverified"
+            n = f"{budget.skipped} candidate{'s' if budget.skipped > 1 else ''}"
             spent = f"; the time budget ({cfg.time_budget_ms:g} ms) " + (
                 "ran out before the search" if not searched else
-                "ran out during the search" + (f" ({left})" if budget.skipped else "") if cut else left)
+                "ran out during the search" + (f" ({n} left unverified)" if budget.skipped else "") if cut
+                else f"left {n} unverified")
         # on ties the raw plan, then the earliest candidate, then braking
         options = [(raw, raw_v), *candidates, (brake, brake_v)]
         pick = min(options, key=lambda o: self._rank(o[1]))

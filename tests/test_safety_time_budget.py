@@ -3,6 +3,7 @@ new round after that, OSQP and IPOPT stop, and the wrapper still verifies what i
 none; the wall-time figures are the benchmark's (`vad bench filter --budgets`)."""
 
 import math
+import re
 import time
 
 import numpy as np
@@ -126,7 +127,7 @@ def test_candidates_that_no_longer_fit_are_dropped_and_the_message_says_so(monke
     monkeypatch.setattr(TimeBudget, "fits", lambda self, braking_pending=True: False)
     r = SafetyFilter(cfg).filter(inp)
     assert r.status in (FilterStatus.FALLBACK, FilterStatus.RELAXED)
-    left = int(r.message.split("the time budget (1e+06 ms) ")[1].split(" candidate")[0])
+    left = int(re.search(r"the time budget \(1e\+06 ms\) left (\d+) candidates? unverified", r.message).group(1))
     assert 1 <= left <= len(out.earlier)  # every later one that is drivable
     if r.status == FilterStatus.RELAXED:  # then the one candidate verified: one of the search's
         assert any(np.array_equal(r.trajectory[:, :2], p) for p in (out.plan, *out.earlier))
