@@ -14,6 +14,9 @@ For one plan:
    win only where the raw plan collides and the candidate is nearly drivable; otherwise only a message
    verifies it.)
 Never raises: an unexpected error inside a backend also ends in `fallback`, with its message.
+Under a time budget (`time_budget_ms`, safety.time_budget) the braking profile comes before the search, the
+search ends early enough for a candidate's and braking's verifications, and candidates whose verification
+no longer fits are dropped (the first is always verified).
 """
 
 from __future__ import annotations
