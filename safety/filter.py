@@ -56,7 +56,6 @@ class SafetyFilter:
 
     def filter(self, inp: FilterInput) -> FilterResult:
         start = time.perf_counter()
-        cfg = self.config
         name = self.backend.name
         token = getattr(inp, "token", "")
         msg = validate_input(inp)
@@ -70,8 +69,7 @@ class SafetyFilter:
         try:
             return self._filter_valid(inp, start)
         except Exception as e:  # never raise: the last resort is braking along the raw path, unverified
-            raw = np.asarray(inp.plan, np.float64)
-            brake = braking_plan(raw, inp.dt, inp.ego.speed, cfg.fallback_decel, inp.ego.accel, cfg.max_jerk)
+            brake = self._braking(inp, np.asarray(inp.plan, np.float64))
             return FilterResult(inp.token, name, FilterStatus.FALLBACK, trajectory(brake, inp.dt), True,
                                 1e3 * (time.perf_counter() - start), 0, UNKNOWN, UNKNOWN, False,
                                 f"internal error, margins unknown: {type(e).__name__}: {e}")
@@ -102,9 +100,9 @@ class SafetyFilter:
         searched, cut = False, False  # the search ran; it was cut short by the budget
         search_end = budget.search_end()
         try:
-            if time.perf_counter() < search_end or not budget.limited:
+            if time.perf_counter() < search_end:  # always without a budget (inf)
                 searched = True
-                prep = prepare(inp, cfg, tracks, search_end, budget.verify_s if budget.limited else 0.0)
+                prep = prepare(inp, cfg, tracks, search_end, budget.verify_s)
                 out = self.backend.solve(prep, cfg)
                 cut = time.perf_counter() >= search_end
                 iterations = out.iterations

@@ -54,6 +54,15 @@ def path_problem(layout: Layout, cfg, soft: bool, rows: int) -> TrustRegionQP:
     return TrustRegionQP(step_cost_matrix(layout.horizon, cfg), rows, soft, HARD_EPS if not soft else 1e-3, max_iter)
 
 
+def cached_path_problem(problems: dict, layout: Layout, cfg, soft: bool, rows: int) -> TrustRegionQP:
+    """The re-timing structure of `rows` packed rows from `problems` (keyed (horizon, rows, soft)), built
+    on first use."""
+    key = (layout.horizon, rows, soft)
+    if key not in problems:
+        problems[key] = path_problem(layout, cfg, soft, rows)
+    return problems[key]
+
+
 def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_fn, rounds: int = 3,
                       first_soft_radius: float = SOFT_RADIUS) -> tuple[list[np.ndarray], bool]:
     """Plans on the raw path, latest round first, and whether the first round's minimum-violation solve
@@ -91,10 +100,8 @@ def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_
             keep = binding_rows(A_s, l_s, s, rad)  # only rows that can bind (same feasible set)
             cap = row_capacity(int(keep.sum()))
             A_p, l_p, price_p = pack(A_s, l_s, price, keep, cap)
-            key = (T, cap, soft)
-            if key not in problems:
-                problems[key] = path_problem(layout, cfg, soft, cap)
-            res = problems[key].solve(s_raw, A_p, l_p, s, rad, price_p, prep.deadline)
+            res = cached_path_problem(problems, layout, cfg, soft, cap).solve(s_raw, A_p, l_p, s, rad, price_p,
+                                                                              prep.deadline)
             # a soft solve stopped at the iteration or time limit is still a candidate
             if res.info.status_val in SOLVED or (soft and res.info.status_val in UNFINISHED):
                 break

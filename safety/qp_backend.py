@@ -27,7 +27,7 @@ from safety.linearize import Layout, Rows, linearize
 from safety.linearize_kernels import direction_matrix, separation_matrix
 from safety.objective import cost_matrix, difference_matrix
 from safety.osqp_structure import SOLVED, UNFINISHED, TrustRegionQP
-from safety.path_speed import path_problem, retime_along_path
+from safety.path_speed import cached_path_problem, retime_along_path
 from safety.prepare import Prepared
 from safety.row_packing import binding_rows, pack, row_capacity
 from safety.slack_prices import SOFT_ITER_FACTOR, slack_prices
@@ -98,15 +98,12 @@ class QPBackend:
         cfg = self.cfg
         largest = Layout(horizon, cfg.substeps, agent_capacity(cfg.max_agent_tracks, cfg), cfg.max_boundaries,
                          cfg.max_dividers)
-        built = 0
+        before = len(self._problems) + len(self._path_problems)
         for cap in sorted({row_capacity(k) for k in range(largest.linear_rows + 1)}):
             for soft in (False, True):
-                built += (largest.horizon, cap, soft) not in self._problems
                 self.problem(largest, soft, cap)
-                if (horizon, cap, soft) not in self._path_problems:
-                    self._path_problems[(horizon, cap, soft)] = path_problem(largest, cfg, soft, cap)
-                    built += 1
-        return built
+                cached_path_problem(self._path_problems, largest, cfg, soft, cap)
+        return len(self._problems) + len(self._path_problems) - before
 
     def _solve_packed(self, layout: Layout, soft: bool, raw, A_z, l_rows, plan, radius, deadline: float):
         """Solve with only the rows that can bind within the trust region (safety.row_packing); OSQP stops

@@ -50,6 +50,3 @@ class TimeBudget:
     def measured(self, seconds: float) -> None:
         """A verification took `seconds`: the estimate for the next ones."""
         self.verify_s = seconds
-
-    def spent(self) -> bool:
-        return time.perf_counter() >= self.end
