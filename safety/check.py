@@ -23,13 +23,13 @@ import numpy as np
 import shapely
 
 from safety.collision import CONFIRM_BAND, min_clearance, trajectory_collisions
+from safety.divider_heading import heading_pairs
 from safety.input import BOUNDARY, DIVIDER, FilterInput
 from safety.kinematics import kinematic_violations
 from safety.polyline_distance import (
     Polylines,
     box_polyline_distance,
     drop_repeats,
-    local_direction,
     make_polylines,
     path_crossings,
 )
@@ -263,30 +263,18 @@ def _heading_margin(inp, cfg, fp: _Footprints, keep: np.ndarray, bound: np.ndarr
     point where the divider's first meeting segment enters it (any shared point would be nearest).
     Compiled geometry for the bulk; shapely recomputes every pair of a footprint apart from its divider that lies within
     the band of the radius or of `bound` (P,), and the smallest where it is at or below `confirm_min_below`."""
-    P = len(fp.yaws)
-    out = np.full(P, np.inf)
     poly = _polylines(inp, DIVIDER, cfg)
     keep = np.nonzero(keep)[0]
-    d, seg, pt = box_polyline_distance(poly, fp.centers, fp.yaws, *fp.half, lines=keep)  # (D, P)
-    li, pi = np.nonzero(d <= cfg.divider_radius + MAP_CONFIRM_BAND)
-    if len(li) == 0:
-        return out
-    err = np.abs(wrap_angle(fp.yaws[pi] - local_direction(poly, keep[li], seg[li, pi], pt[li, pi], CHORD)))
-    margin = cfg.max_heading_error - np.minimum(err, np.pi - err)
-    inside = d[li, pi] <= cfg.divider_radius
-    per_pose = np.full(P, np.inf)
-    np.minimum.at(per_pose, pi[inside], margin[inside])
-    confirm = ((np.abs(d[li, pi] - cfg.divider_radius) <= MAP_CONFIRM_BAND)
-               | (np.abs(margin - (bound[pi] - cfg.tolerance)) <= MAP_CONFIRM_BAND))
-    if np.isfinite(per_pose).any() and per_pose.min() <= confirm_min_below:
-        worst = int(np.argmin(per_pose))
-        confirm |= (pi == worst) & inside & (margin == per_pose[worst])
-    confirm &= d[li, pi] > MAP_CONFIRM_BAND  # where they meet, the point where the divider enters is the definition
-    if confirm.any():
-        lines = _map_lines(inp, DIVIDER, cfg, keep[li[confirm]])
-        polys = fp.polygons(pi[confirm])
-        inside[confirm] = shapely.distance(lines, polys) <= cfg.divider_radius
-        margin[confirm] = cfg.max_heading_error - _shapely_heading_error(lines, polys, fp.yaws[pi[confirm]])
+    li, pi, d, margin, inside, confirm, per_pose = heading_pairs(
+        poly, keep, fp.centers, fp.yaws, *fp.half, cfg.divider_radius, MAP_CONFIRM_BAND, CHORD,
+        cfg.max_heading_error, bound, cfg.tolerance, confirm_min_below)
+    if not confirm.any():
+        return per_pose
+    lines = _map_lines(inp, DIVIDER, cfg, keep[li[confirm]])
+    polys = fp.polygons(pi[confirm])
+    inside[confirm] = shapely.distance(lines, polys) <= cfg.divider_radius
+    margin[confirm] = cfg.max_heading_error - _shapely_heading_error(lines, polys, fp.yaws[pi[confirm]])
+    out = np.full(len(fp.yaws), np.inf)
     np.minimum.at(out, pi[inside], margin[inside])
     return out
 

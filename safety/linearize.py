@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+from numba import njit
 
 from safety.check import barrier_bound
 from safety.kinematic_rows import ROWS_PER_STEP
@@ -26,7 +27,7 @@ from safety.linearize_kernels import (
     boundary_slots,
     nearest_per_polyline,
 )
-from safety.poses import STATIONARY, segments
+from safety.poses import STATIONARY
 from safety.prepare import Prepared
 
 
@@ -101,15 +102,24 @@ def fractions(substeps: int) -> np.ndarray:
     return np.arange(0, substeps + 1) / substeps
 
 
-def iterate_headings(plan: np.ndarray) -> np.ndarray:
-    seg = segments(plan)
-    n = np.linalg.norm(seg, axis=1)
-    u = np.empty_like(seg)
-    prev = np.array([1.0, 0.0])
-    for t in range(len(seg)):
-        prev = seg[t] / n[t] if n[t] >= STATIONARY else prev
-        u[t] = prev
+@njit(cache=True)
+def _unit_headings(plan, stationary):  # pragma: no cover (compiled)
+    T = plan.shape[0]
+    u = np.empty((T, 2))
+    hx, hy, px, py = 1.0, 0.0, 0.0, 0.0
+    for t in range(T):
+        dx, dy = plan[t, 0] - px, plan[t, 1] - py
+        n = np.sqrt(dx * dx + dy * dy)
+        if n >= stationary:
+            hx, hy = dx / n, dy / n
+        u[t, 0], u[t, 1] = hx, hy
+        px, py = plan[t, 0], plan[t, 1]
     return u
+
+
+def iterate_headings(plan: np.ndarray) -> np.ndarray:
+    """(T, 2) unit heading of each pose of the iterate (the segment's direction, held while stopped)."""
+    return _unit_headings(np.ascontiguousarray(plan, np.float64).reshape(-1, 2), STATIONARY)
 
 
 def _poses(plan: np.ndarray, u: np.ndarray, S: int, r: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

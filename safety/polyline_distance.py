@@ -137,7 +137,7 @@ def make_polylines(points: list[np.ndarray]) -> Polylines:
 
 
 @njit(cache=True)
-def _box_polyline_kernel(a, b, first, lines, centers, yaws, hl, hw):  # pragma: no cover (compiled)
+def box_polyline_kernel(a, b, first, lines, centers, yaws, hl, hw):  # pragma: no cover (compiled)
     S, P = a.shape[0], centers.shape[0]
     L = lines.shape[0]
     dist = np.empty((L, P))
@@ -211,30 +211,38 @@ def box_polyline_distance(poly: Polylines, centers: np.ndarray, yaws: np.ndarray
     L, P = len(lines), len(centers)
     if L == 0 or P == 0:
         return np.zeros((L, P)), np.zeros((L, P), int), np.zeros((L, P, 2))
-    dist, seg, t = _box_polyline_kernel(poly.a, poly.b, poly.first, lines, np.ascontiguousarray(centers, np.float64),
+    dist, seg, t = box_polyline_kernel(poly.a, poly.b, poly.first, lines, np.ascontiguousarray(centers, np.float64),
                                         np.ascontiguousarray(yaws, np.float64), float(half_length),
                                         float(half_width))
     return dist, seg, poly.a[seg] + t[..., None] * (poly.b[seg] - poly.a[seg])
+
+
+@njit(cache=True, inline="always")
+def chord_direction(a, b, s0, seg_length, length, first, last, offset, keys, li, j, px, py, chord
+                    ):  # pragma: no cover (compiled)
+    """[rad] direction of polyline `li` at the point (px, py) on its segment `j`: the chord from `chord`
+    before to `chord` after it along the line, clipped to its ends (the arrays of `local_direction`)."""
+    dx, dy = px - a[j, 0], py - a[j, 1]
+    s = s0[j] + np.sqrt(dx * dx + dy * dy)  # the point's arc length along its polyline
+    ex, ey = np.empty(2), np.empty(2)
+    for e in range(2):
+        v = min(max(s - chord if e == 0 else s + chord, 0.0), length[li])
+        k = np.searchsorted(keys, v + offset[li], side="right") - 1  # the segment holding arc length v
+        k = min(max(k, first[li]), last[li])
+        frac = (v - s0[k]) / seg_length[k] if seg_length[k] > 0.0 else 0.0
+        frac = min(max(frac, 0.0), 1.0)
+        ex[e] = a[k, 0] + frac * (b[k, 0] - a[k, 0])
+        ey[e] = a[k, 1] + frac * (b[k, 1] - a[k, 1])
+    return np.arctan2(ey[1] - ey[0], ex[1] - ex[0])
 
 
 @njit(cache=True)
 def _direction_kernel(a, b, s0, seg_length, length, first, last, offset, keys, line, seg, point, chord
                       ):  # pragma: no cover (compiled)
     out = np.empty(line.shape[0])
-    ends = np.empty((2, 2))
     for i in range(line.shape[0]):
-        li, j = line[i], seg[i]
-        dx, dy = point[i, 0] - a[j, 0], point[i, 1] - a[j, 1]
-        s = s0[j] + np.sqrt(dx * dx + dy * dy)  # the point's arc length along its polyline
-        for e in range(2):
-            v = min(max(s - chord if e == 0 else s + chord, 0.0), length[li])
-            k = np.searchsorted(keys, v + offset[li], side="right") - 1  # the segment holding arc length v
-            k = min(max(k, first[li]), last[li])
-            frac = (v - s0[k]) / seg_length[k] if seg_length[k] > 0.0 else 0.0
-            frac = min(max(frac, 0.0), 1.0)
-            ends[e, 0] = a[k, 0] + frac * (b[k, 0] - a[k, 0])
-            ends[e, 1] = a[k, 1] + frac * (b[k, 1] - a[k, 1])
-        out[i] = np.arctan2(ends[1, 1] - ends[0, 1], ends[1, 0] - ends[0, 0])
+        out[i] = chord_direction(a, b, s0, seg_length, length, first, last, offset, keys, line[i], seg[i],
+                                 point[i, 0], point[i, 1], chord)
     return out
 
 

@@ -25,17 +25,23 @@ def segments(plan: np.ndarray) -> np.ndarray:
     return np.diff(np.vstack([np.zeros((1, 2)), plan]), axis=0)
 
 
-def headings(plan: np.ndarray, yaw0: float = 0.0) -> np.ndarray:
-    """(T,) [rad] heading of each pose (direction of motion, held while stopped)."""
-    seg = segments(plan)
-    length = np.linalg.norm(seg, axis=1)
-    raw = np.arctan2(seg[:, 1], seg[:, 0])
-    yaw = np.empty(len(seg))
-    prev = yaw0
-    for t in range(len(seg)):
-        prev = raw[t] if length[t] >= STATIONARY else prev
+@njit(cache=True)
+def _headings_kernel(plan, yaw0, stationary):  # pragma: no cover (compiled)
+    T = plan.shape[0]
+    yaw = np.empty(T)
+    prev, px, py = yaw0, 0.0, 0.0
+    for t in range(T):
+        dx, dy = plan[t, 0] - px, plan[t, 1] - py
+        if np.sqrt(dx * dx + dy * dy) >= stationary:
+            prev = np.arctan2(dy, dx)
         yaw[t] = prev
+        px, py = plan[t, 0], plan[t, 1]
     return yaw
+
+
+def headings(plan: np.ndarray, yaw0: float = 0.0) -> np.ndarray:
+    """(T,) [rad] heading of each pose (direction of motion, held while stopped); one compiled pass."""
+    return _headings_kernel(np.ascontiguousarray(plan, np.float64).reshape(-1, 2), float(yaw0), STATIONARY)
 
 
 def trajectory(plan: np.ndarray, dt: float) -> np.ndarray:

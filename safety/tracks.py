@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from safety.input import FilterInput
 
@@ -30,44 +31,77 @@ class Tracks:
         return Tracks(self.centers[idx], self.yaws[idx], self.sizes[idx], self.agent[idx], self.prob[idx])
 
 
+@njit(cache=True)
+def _tracks_kernel(boxes, scores, mask, probs, trajs, score_threshold, multimodal, prob_threshold, static_motion,
+                   T):  # pragma: no cover (compiled)
+    n, K = mask.shape
+    sel = np.zeros((n, K + 1), np.bool_)  # column K: the box standing still, for agents without any mode
+    for i in range(n):
+        if not scores[i] >= score_threshold:
+            continue
+        best, first_best, any_mode = -np.inf, 0, False
+        for k in range(K):  # numpy's argmax of the masked probabilities: the first largest (0 where none)
+            if mask[i, k]:
+                any_mode = True
+                if probs[i, k] > best:
+                    best, first_best = probs[i, k], k
+        if multimodal:
+            for k in range(K):
+                sel[i, k] = mask[i, k] and (probs[i, k] >= prob_threshold or probs[i, k] == best)
+        elif K:
+            sel[i, first_best] = mask[i, first_best]
+        sel[i, K] = not any_mode
+    A = 0
+    for i in range(n):
+        for k in range(K + 1):
+            A += sel[i, k]
+    agent = np.empty(A, np.int64)
+    mode = np.empty(A, np.int64)
+    centers = np.empty((A, T + 1, 2))
+    yaws = np.empty((A, T + 1))
+    sizes = np.empty((A, 2))
+    prob = np.ones(A)
+    a = 0
+    for i in range(n):  # agent-major, modes in order
+        for k in range(K + 1):
+            if not sel[i, k]:
+                continue
+            agent[a], mode[a] = i, k
+            centers[a, 0, 0], centers[a, 0, 1] = boxes[i, 0], boxes[i, 1]
+            for t in range(T):
+                if k < K:
+                    centers[a, t + 1, 0], centers[a, t + 1, 1] = trajs[i, k, t, 0], trajs[i, k, t, 1]
+                else:
+                    centers[a, t + 1, 0], centers[a, t + 1, 1] = boxes[i, 0], boxes[i, 1]
+            if k < K:
+                prob[a] = probs[i, k]
+            # the heading of the last step that moved (the box yaw where none has yet)
+            yaws[a, 0] = heading = boxes[i, 4]
+            for t in range(T):
+                dx, dy = centers[a, t + 1, 0] - centers[a, t, 0], centers[a, t + 1, 1] - centers[a, t, 1]
+                if np.sqrt(dx * dx + dy * dy) >= static_motion:
+                    heading = np.arctan2(dy, dx)
+                yaws[a, t + 1] = heading
+            sizes[a, 0], sizes[a, 1] = boxes[i, 2], boxes[i, 3]
+            a += 1
+    return centers, yaws, sizes, agent, prob
+
+
 def agent_tracks(inp: FilterInput, cfg) -> Tracks:
     """`cfg`: a FilterConfig (score / mode thresholds, multimodal, static_motion). Tracks are ordered by
-    agent, then by mode; vectorised over agents and modes (the filter builds them once per plan)."""
+    agent, then by mode; one compiled pass over agents and modes (the filter builds them once per plan)."""
     T = inp.horizon
     boxes = np.asarray(inp.agent_boxes, np.float64).reshape(-1, 5)
     n = len(boxes)
     scores = np.asarray(inp.agent_scores, np.float64).reshape(n)
     mask = np.asarray(inp.mode_mask, bool)
     K = mask.shape[1] if mask.ndim == 2 and n else 0
-    mask = mask.reshape(n, K)
-    probs = np.asarray(inp.mode_probs, np.float64).reshape(n, K) if K else np.zeros((n, 0))
-    p = np.where(mask, probs, -np.inf)
-    if cfg.multimodal:
-        pick = mask & ((p >= cfg.mode_prob_threshold) | (p == p.max(1, initial=-np.inf)[:, None]))
-    else:
-        pick = np.zeros((n, K), bool)
-        if K:
-            pick[np.arange(n), np.argmax(p, axis=1)] = True  # the first most probable mode
-            pick &= mask
-    # column K: the agent's box standing still, for agents without any mode
-    sel = np.hstack([pick, ~mask.any(1, keepdims=True)]) & (scores >= cfg.agent_score_threshold)[:, None]
-    agent, mode = np.nonzero(sel)  # agent-major, modes in order
-    A = len(agent)
-    if A == 0:
-        return Tracks(np.zeros((0, T + 1, 2)), np.zeros((0, T + 1)), np.zeros((0, 2)), np.zeros(0, int), np.zeros(0))
-    centers = np.repeat(boxes[agent, None, :2], T + 1, axis=1)  # (A, T+1, 2)
-    moved = mode < K
-    if moved.any():
-        centers[moved, 1:] = np.asarray(inp.mode_trajs, np.float64)[agent[moved], mode[moved]]
-    d = np.diff(centers, axis=1)  # (A, T, 2)
-    moving = np.linalg.norm(d, axis=2) >= cfg.static_motion
-    ang = np.concatenate([boxes[agent, 4:5], np.arctan2(d[..., 1], d[..., 0])], axis=1)  # (A, T+1)
-    # the heading of the last step that moved (index 0 = the box yaw where none has yet)
-    last = np.maximum.accumulate(np.where(np.hstack([np.ones((A, 1), bool), moving]), np.arange(T + 1), 0), axis=1)
-    yaws = np.take_along_axis(ang, last, axis=1)
-    prob = np.ones(A)
-    prob[moved] = probs[agent[moved], mode[moved]]
-    return Tracks(centers, yaws, boxes[agent, 2:4].copy(), agent, prob)
+    mask = np.ascontiguousarray(mask.reshape(n, K))
+    probs = np.ascontiguousarray(inp.mode_probs, np.float64).reshape(n, K) if K else np.zeros((n, 0))
+    trajs = np.ascontiguousarray(inp.mode_trajs, np.float64).reshape(n, K, T, 2) if K else np.zeros((n, 0, T, 2))
+    return Tracks(*_tracks_kernel(np.ascontiguousarray(boxes), np.ascontiguousarray(scores), mask, probs, trajs,
+                                  float(cfg.agent_score_threshold), bool(cfg.multimodal),
+                                  float(cfg.mode_prob_threshold), float(cfg.static_motion), int(T)))
 
 
 def interpolate(tracks: Tracks, substeps: int) -> tuple[np.ndarray, np.ndarray]:

@@ -1,11 +1,16 @@
 """Input validation: the first problem in a `FilterInput`, as a message naming the field, or None.
 
-Never raises on bad numbers or shapes; the filter turns a message into `invalid_input`.
+Never raises on bad numbers or shapes; the filter turns a message into `invalid_input`. It runs on every
+plan, so the value checks of each array are one compiled pass (`_scan`: finite, largest magnitude, range)
+instead of several numpy calls; the messages are those of the checks they replaced.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 from safety.input import FilterInput
 
@@ -13,20 +18,38 @@ MAX_COORD = 1000.0  # [m] anything farther from the ego is absurd for a 3 s plan
 MAX_SIZE = 50.0  # [m] box / footprint dimensions
 MAX_SPEED = 80.0  # [m/s]
 MAX_HORIZON = 100
+MIN_LENGTH = 1e-6  # [m] a polyline shorter than this is degenerate
 
 
-def _array(value, name: str, shape: tuple) -> tuple[np.ndarray | None, str | None]:
-    """Float array with the given shape (None = any size on that axis), or an error message."""
+@njit(cache=True)
+def _scan(values, lo, hi):  # pragma: no cover (compiled)
+    """(every value finite, the largest magnitude, every value within [lo, hi]) of a flat float array."""
+    finite, largest, within = True, 0.0, True
+    for v in values:
+        if not np.isfinite(v):
+            finite = False
+        elif abs(v) > largest:
+            largest = abs(v)
+        if not lo <= v <= hi:
+            within = False
+    return finite, largest, within
+
+
+def _array(value, name: str, shape: tuple, lo: float = -np.inf, hi: float = np.inf
+           ) -> tuple[np.ndarray | None, str | None, float, bool]:
+    """Float array with the given shape (None = any size on that axis), or an error message; with its
+    largest magnitude and whether every value lies within [lo, hi]."""
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
-        return None, f"{name}: not a numeric array"
+        return None, f"{name}: not a numeric array", 0.0, False
     if arr.ndim != len(shape) or any(s is not None and a != s for a, s in zip(arr.shape, shape, strict=True)):
         want = "(" + ", ".join("*" if s is None else str(s) for s in shape) + ")"
-        return None, f"{name}: shape {arr.shape}, expected {want}"
-    if not np.all(np.isfinite(arr)):
-        return None, f"{name}: contains NaN or infinite values"
-    return arr, None
+        return None, f"{name}: shape {arr.shape}, expected {want}", 0.0, False
+    finite, largest, within = _scan(arr.reshape(-1), lo, hi)
+    if not finite:
+        return None, f"{name}: contains NaN or infinite values", largest, within
+    return arr, None, largest, within
 
 
 def _number(value, name: str, lo: float, hi: float) -> str | None:
@@ -34,11 +57,29 @@ def _number(value, name: str, lo: float, hi: float) -> str | None:
         v = float(value)
     except (TypeError, ValueError):
         return f"{name}: not a number ({value!r})"
-    if not np.isfinite(v):
+    if not math.isfinite(v):
         return f"{name}: NaN or infinite"
     if not lo <= v <= hi:
         return f"{name}: {v} outside [{lo}, {hi}]"
     return None
+
+
+@njit(cache=True)
+def _polylines_ok(arr, max_coord, min_length):  # pragma: no cover (compiled)
+    """(M, P, 2): every point finite and within max_coord, every polyline at least min_length long."""
+    M, P = arr.shape[0], arr.shape[1]
+    for i in range(M):
+        length = 0.0
+        for k in range(P):
+            x, y = arr[i, k, 0], arr[i, k, 1]
+            if not (np.isfinite(x) and np.isfinite(y)) or abs(x) > max_coord or abs(y) > max_coord:
+                return False
+            if k:
+                dx, dy = x - arr[i, k - 1, 0], y - arr[i, k - 1, 1]
+                length += np.sqrt(dx * dx + dy * dy)
+        if not length >= min_length:
+            return False
+    return True
 
 
 def _map_points_ok(map_points) -> bool:
@@ -47,11 +88,9 @@ def _map_points_ok(map_points) -> bool:
         arr = np.asarray(map_points, dtype=np.float64)  # (M, P, 2); ragged or non-numeric input raises
     except (TypeError, ValueError):
         return False
-    if arr.ndim != 3 or arr.shape[1] < 2 or arr.shape[2] != 2 or not np.isfinite(arr).all():
+    if arr.ndim != 3 or arr.shape[1] < 2 or arr.shape[2] != 2:
         return False
-    if np.abs(arr).max() > MAX_COORD:
-        return False
-    return bool((np.linalg.norm(np.diff(arr, axis=1), axis=2).sum(1) >= 1e-6).all())
+    return bool(_polylines_ok(np.ascontiguousarray(arr), MAX_COORD, MIN_LENGTH))
 
 
 def validate_input(inp: FilterInput) -> str | None:
@@ -68,27 +107,27 @@ def validate_input(inp: FilterInput) -> str | None:
         msg = _number(getattr(e, name, None), f"ego.{name}", lo, hi)
         if msg:
             return msg
-    plan, msg = _array(inp.plan, "plan", (None, 2))
+    plan, msg, largest, _ = _array(inp.plan, "plan", (None, 2))
     if msg:
         return msg
     T = plan.shape[0]
     if not 1 <= T <= MAX_HORIZON:
         return f"plan: {T} waypoints, expected 1..{MAX_HORIZON}"
-    if np.abs(plan).max() > MAX_COORD:
+    if largest > MAX_COORD:
         return f"plan: coordinate beyond {MAX_COORD} m"
-    boxes, msg = _array(inp.agent_boxes, "agents.box", (None, 5))
+    boxes, msg, _, _ = _array(inp.agent_boxes, "agents.box", (None, 5))
     if msg:
         return msg
     N = boxes.shape[0]
     if N:
-        if np.abs(boxes[:, :2]).max() > MAX_COORD:
+        if _scan(boxes[:, :2].reshape(-1), -np.inf, np.inf)[1] > MAX_COORD:
             return f"agents.box: position beyond {MAX_COORD} m"
-        if (boxes[:, 2:4] <= 0).any() or (boxes[:, 2:4] > MAX_SIZE).any():
+        if not _scan(boxes[:, 2:4].reshape(-1), np.nextafter(0.0, 1.0), MAX_SIZE)[2]:
             return f"agents.box: length and width must be in (0, {MAX_SIZE}] m"
-    scores, msg = _array(inp.agent_scores, "agents.score", (N,))
+    scores, msg, _, within = _array(inp.agent_scores, "agents.score", (N,), 0.0, 1.0)
     if msg:
         return msg
-    if ((scores < 0) | (scores > 1)).any():
+    if not within:
         return "agents.score: outside [0, 1]"
     if len(inp.agent_labels) != N:
         return f"agents.label: {len(inp.agent_labels)} labels for {N} agents"
@@ -100,14 +139,15 @@ def validate_input(inp: FilterInput) -> str | None:
     if N and K:
         if trajs.shape != (N, K, T, 2):
             return f"agents.modes.traj: shape {trajs.shape}, expected ({N}, {K}, {T}, 2) (T = plan length)"
-        if not np.isfinite(trajs[mask]).all():
+        finite, largest, _ = _scan(trajs[mask].reshape(-1), -np.inf, np.inf)
+        if not finite:
             return "agents.modes.traj: contains NaN or infinite values"
-        if np.abs(trajs[mask]).max(initial=0.0) > MAX_COORD:
+        if largest > MAX_COORD:
             return f"agents.modes.traj: position beyond {MAX_COORD} m"
-        probs, msg = _array(np.where(mask, inp.mode_probs, 0.0), "agents.modes.prob", (N, K))
+        probs, msg, _, within = _array(np.where(mask, inp.mode_probs, 0.0), "agents.modes.prob", (N, K), 0.0, np.inf)
         if msg:
             return msg
-        if (probs < 0).any():
+        if not within:
             return "agents.modes.prob: negative probability"
     M = len(inp.map_points)
     labels = np.asarray(inp.map_labels)
@@ -116,21 +156,21 @@ def validate_input(inp: FilterInput) -> str | None:
     numeric = labels.dtype.kind in "iuf"  # a numeric check is several times cheaper than np.isin
     if M and not (((labels == 0) | (labels == 1) | (labels == 2)).all() if numeric else np.isin(labels, (0, 1, 2)).all()):
         return "map.label: must be divider (0), ped_crossing (1) or boundary (2)"
-    mscores, msg = _array(inp.map_scores, "map.score", (M,))
+    mscores, msg, _, within = _array(inp.map_scores, "map.score", (M,), 0.0, 1.0)
     if msg:
         return msg
-    if ((mscores < 0) | (mscores > 1)).any():
+    if not within:
         return "map.score: outside [0, 1]"
     if M and _map_points_ok(inp.map_points):
         return None
     for i, pts in enumerate(inp.map_points):  # find the first bad element and name it
-        arr, msg = _array(pts, f"map[{i}].points", (None, 2))
+        arr, msg, largest, _ = _array(pts, f"map[{i}].points", (None, 2))
         if msg:
             return msg
         if arr.shape[0] < 2:
             return f"map[{i}].points: {arr.shape[0]} point(s), a polyline needs >= 2"
-        if np.abs(arr).max() > MAX_COORD:
+        if largest > MAX_COORD:
             return f"map[{i}].points: coordinate beyond {MAX_COORD} m"
-        if np.linalg.norm(np.diff(arr, axis=0), axis=1).sum() < 1e-6:
+        if np.linalg.norm(np.diff(arr, axis=0), axis=1).sum() < MIN_LENGTH:
             return f"map[{i}].points: degenerate polyline (zero length)"
     return None

@@ -1,0 +1,154 @@
+"""The compiled passes of the verifier's per-plan bulk equal the numpy code they replaced, bit for bit:
+the divider heading pairs, the agent tracks, the headings of a plan and the input checks."""
+
+import dataclasses
+
+import numpy as np
+
+from safety import FilterConfig
+from safety.divider_heading import heading_pairs
+from safety.input import EgoState, FilterInput
+from safety.linearize import iterate_headings
+from safety.polyline_distance import box_polyline_distance, local_direction, make_polylines
+from safety.poses import STATIONARY, headings, wrap_angle
+from safety.random_scene import random_scene
+from safety.tracks import agent_tracks
+from safety.validate import validate_input
+
+
+def _reference_pairs(poly, lines, centers, yaws, hl, hw, radius, band, chord, max_error, bound, tol, below):
+    d, seg, pt = box_polyline_distance(poly, centers, yaws, hl, hw, lines=lines)
+    li, pi = np.nonzero(d <= radius + band)
+    err = np.abs(wrap_angle(yaws[pi] - local_direction(poly, lines[li], seg[li, pi], pt[li, pi], chord)))
+    margin = max_error - np.minimum(err, np.pi - err)
+    inside = d[li, pi] <= radius
+    per_pose = np.full(len(yaws), np.inf)
+    np.minimum.at(per_pose, pi[inside], margin[inside])
+    confirm = (np.abs(d[li, pi] - radius) <= band) | (np.abs(margin - (bound[pi] - tol)) <= band)
+    if np.isfinite(per_pose).any() and per_pose.min() <= below:
+        worst = int(np.argmin(per_pose))
+        confirm |= (pi == worst) & inside & (margin == per_pose[worst])
+    confirm &= d[li, pi] > band
+    return li, pi, d[li, pi], margin, inside, confirm, per_pose
+
+
+def test_divider_heading_pairs_equal_numpy():
+    rng = np.random.default_rng(4)
+    compared = 0
+    for _ in range(40):
+        lines = [np.cumsum(rng.normal(0.0, 1.5, (rng.integers(2, 9), 2)), 0) + rng.uniform(-6, 6, 2)
+                 for _ in range(rng.integers(1, 6))]
+        poly = make_polylines(lines)
+        P = int(rng.integers(1, 20))
+        centers, yaws = rng.uniform(-6.0, 6.0, (P, 2)), rng.uniform(-np.pi, np.pi, P)
+        keep = np.nonzero(rng.random(len(poly)) < 0.8)[0]
+        bound = np.where(rng.random(P) < 0.3, np.inf, rng.uniform(-0.3, 0.3, P))
+        for below in (np.inf, 1e-6):
+            args = (poly, keep, centers, yaws, 2.0, 0.9, 2.0, 1e-6, 0.05, np.pi / 6, bound, 1e-6, below)
+            mine, ref = heading_pairs(*args), _reference_pairs(*args)
+            for a, b in zip(mine, ref, strict=True):
+                assert a.dtype.kind == b.dtype.kind and np.array_equal(a, b)
+            compared += len(ref[0])
+    assert compared > 200  # pairs within the radius were compared, not only empty sets
+
+
+def _reference_tracks(inp, cfg):
+    """The vectorised numpy tracks the compiled pass replaced."""
+    T = inp.horizon
+    boxes = np.asarray(inp.agent_boxes, np.float64).reshape(-1, 5)
+    n = len(boxes)
+    mask = np.asarray(inp.mode_mask, bool)
+    K = mask.shape[1] if mask.ndim == 2 and n else 0
+    mask = mask.reshape(n, K)
+    probs = np.asarray(inp.mode_probs, np.float64).reshape(n, K) if K else np.zeros((n, 0))
+    p = np.where(mask, probs, -np.inf)
+    if cfg.multimodal:
+        pick = mask & ((p >= cfg.mode_prob_threshold) | (p == p.max(1, initial=-np.inf)[:, None]))
+    else:
+        pick = np.zeros((n, K), bool)
+        if K:
+            pick[np.arange(n), np.argmax(p, axis=1)] = True
+            pick &= mask
+    sel = np.hstack([pick, ~mask.any(1, keepdims=True)]) & (np.asarray(inp.agent_scores) >= cfg.agent_score_threshold)[:, None]
+    agent, mode = np.nonzero(sel)
+    centers = np.repeat(boxes[agent, None, :2], T + 1, axis=1)
+    moved = mode < K
+    if moved.any():
+        centers[moved, 1:] = np.asarray(inp.mode_trajs, np.float64)[agent[moved], mode[moved]]
+    d = np.diff(centers, axis=1)
+    moving = np.linalg.norm(d, axis=2) >= cfg.static_motion
+    ang = np.concatenate([boxes[agent, 4:5], np.arctan2(d[..., 1], d[..., 0])], axis=1)
+    last = np.maximum.accumulate(np.where(np.hstack([np.ones((len(agent), 1), bool), moving]), np.arange(T + 1), 0),
+                                 axis=1)
+    prob = np.ones(len(agent))
+    prob[moved] = probs[agent[moved], mode[moved]]
+    return centers, np.take_along_axis(ang, last, axis=1), boxes[agent, 2:4], agent, prob
+
+
+def test_agent_tracks_equal_numpy():
+    rng = np.random.default_rng(5)
+    scenes = [random_scene(rng, n, 0) for n in (0, 1, 3, 12, 40)]
+    x = scenes[2]
+    mask = x.mode_mask.copy()
+    mask[0] = False  # an agent without modes stands still
+    mask[1, 0] = False
+    scenes += [dataclasses.replace(x, mode_mask=mask),
+               dataclasses.replace(x, mode_probs=np.full_like(x.mode_probs, 0.5)),  # ties: the first mode
+               dataclasses.replace(x, mode_trajs=np.zeros((3, 0, 6, 2)), mode_probs=np.zeros((3, 0)),
+                                   mode_mask=np.zeros((3, 0), bool))]
+    configs = [FilterConfig(), FilterConfig(multimodal=True), FilterConfig(multimodal=True, mode_prob_threshold=0.6),
+               FilterConfig(agent_score_threshold=0.0, static_motion=2.0)]
+    for cfg in configs:
+        for inp in scenes:
+            t = agent_tracks(inp, cfg)
+            for a, b in zip((t.centers, t.yaws, t.sizes, t.agent, t.prob), _reference_tracks(inp, cfg), strict=True):
+                assert a.shape == b.shape and np.array_equal(a, b)
+    every = FilterConfig(multimodal=True, mode_prob_threshold=0.0, agent_score_threshold=0.0)
+    assert len(agent_tracks(scenes[3], every)) == 24  # 12 agents, both modes each
+
+
+def test_headings_equal_numpy():
+    rng = np.random.default_rng(6)
+    for _ in range(50):
+        plan = np.cumsum(rng.normal(0.0, 1.0, (8, 2)) * (rng.random((8, 1)) < 0.7), 0)  # with stops
+        seg = np.diff(np.vstack([np.zeros((1, 2)), plan]), axis=0)
+        n = np.linalg.norm(seg, axis=1)
+        yaw, u, prev, prev_u = [], [], 0.0, np.array([1.0, 0.0])
+        for t in range(len(seg)):
+            prev = np.arctan2(seg[t, 1], seg[t, 0]) if n[t] >= STATIONARY else prev
+            prev_u = seg[t] / n[t] if n[t] >= STATIONARY else prev_u
+            yaw.append(prev)
+            u.append(prev_u)
+        assert np.array_equal(headings(plan), np.array(yaw))
+        assert np.array_equal(iterate_headings(plan), np.array(u))
+
+
+def test_input_checks_name_the_first_bad_field():
+    base = random_scene(np.random.default_rng(7), 3, 6)
+    assert validate_input(base) is None
+    R = dataclasses.replace
+    boxes = base.agent_boxes.copy()
+    boxes[1, 2] = 0.0
+    probs = base.mode_probs.copy()
+    probs[0, 1] = -0.1
+    trajs = base.mode_trajs.copy()
+    trajs[2, 0, 3, 1] = 1000.5
+    cases = {
+        "plan: coordinate beyond": R(base, plan=base.plan + [[0.0, 1000.0]]),
+        "agents.box: length and width": R(base, agent_boxes=boxes),
+        "agents.score: outside [0, 1]": R(base, agent_scores=base.agent_scores + 1.0),
+        "agents.modes.traj: position beyond": R(base, mode_trajs=trajs),
+        "agents.modes.prob: negative": R(base, mode_probs=probs),
+        "map.score: outside": R(base, map_scores=-base.map_scores),
+        "map[2].points: degenerate": R(base, map_points=base.map_points[:2] + (np.zeros((5, 2)),) + base.map_points[3:]),
+        "map[0].points: coordinate beyond": R(base, map_points=(base.map_points[0] + 2000.0,) + base.map_points[1:]),
+        "ego.speed: NaN": R(base, ego=EgoState(speed=float("nan"))),
+    }
+    for start, inp in cases.items():
+        msg = validate_input(inp)
+        assert msg is not None and msg.startswith(start), (start, msg)
+    # a masked-out mode may hold anything
+    mask = base.mode_mask.copy()
+    mask[2, 0] = False
+    assert validate_input(R(base, mode_trajs=trajs, mode_mask=mask)) is None
+    assert isinstance(base, FilterInput)
