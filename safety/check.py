@@ -83,7 +83,7 @@ def _agents(inp, cfg, tracks: Tracks, fp: _Footprints, times, failures, short_ou
     real = (ego.length, ego.width)
     coll0 = _cached(inp, ("coll0", key), lambda: min_clearance(
         c0, np.zeros(1), real, tracks.centers[:, :1], tracks.yaws[:, :1], tracks.sizes, 0.0, T0_CONFIRM)[1])
-    vals, coll = min_clearance(e_ctr, e_yaw, real, a_pos, a_yaw, tracks.sizes, cfg.tolerance)
+    vals, coll = min_clearance(e_ctr, e_yaw, real, a_pos, a_yaw, tracks.sizes, -cfg.tolerance)  # the decision
     if coll < -cfg.tolerance:
         failures.append(f"collision: real footprint overlaps an agent by {-coll:.3f} m")
         short_out.append(10.0 * -coll)
@@ -99,7 +99,7 @@ def _agents(inp, cfg, tracks: Tracks, fp: _Footprints, times, failures, short_ou
         h0 = _cached(inp, ("h0", key, size), lambda: min_clearance(
             c0, np.zeros(1), size, tracks.centers[:, :1], tracks.yaws[:, :1], tracks.sizes, np.inf, T0_CONFIRM)[0][:, 0])
         bound = barrier_bound(h0[:, None], tau[None], cfg)
-        h, margin = min_clearance(e_ctr, e_yaw, size, a_pos, a_yaw, tracks.sizes, bound + cfg.tolerance)
+        h, margin = min_clearance(e_ctr, e_yaw, size, a_pos, a_yaw, tracks.sizes, bound - cfg.tolerance)
     short = h < bound - cfg.tolerance
     if short.any():
         a, p = np.unravel_index(int(np.argmax(bound - h)), h.shape)

@@ -76,3 +76,32 @@ def test_compiled_box_distance_is_fcls():
     assert np.allclose(values[ref < 0.0], ref[ref < 0.0], atol=1e-9)
     _, smallest = min_clearance(ec, ey, (4.084, 1.85), ac, ay, sz, bound=-np.inf)
     assert smallest == pytest.approx(ref.min(), abs=1e-9)  # made exact although nothing was below the bound
+
+
+def test_fcl_confirms_only_within_a_band_far_wider_than_its_disagreement():
+    # the verifier lets fcl recompute only pairs within CONFIRM_BAND of a decision: the compiled distance
+    # must agree with fcl far inside that band in the hard cases too (aligned and square boxes, one box
+    # inside the other, edges touching)
+    from safety.collision import CONFIRM_BAND
+
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for case in range(8):
+        P, A = 25, 20
+        ec = rng.uniform(-3, 3, (P, 2))
+        ey = rng.uniform(-np.pi, np.pi, P)
+        ac = ec[None] + rng.normal(0.0, (0.3, 1.5, 4.0)[case % 3], (A, P, 2))
+        ay = {0: np.broadcast_to(ey, (A, P)), 1: np.broadcast_to(ey + np.pi / 2, (A, P))}.get(
+            case % 4, rng.uniform(-np.pi, np.pi, (A, P)))
+        sz = np.stack([rng.uniform(0.2, 12.0, A), rng.uniform(0.2, 4.0, A)], 1)
+        if case == 7:  # edge to edge: aligned boxes exactly side by side
+            ay = np.broadcast_to(ey, (A, P))
+            side = (1.85 + sz[:, 1:2]) / 2
+            ac = ec[None] + side[..., None] * np.stack([-np.sin(ey), np.cos(ey)], -1)[None]
+        ref = np.zeros((A, P))
+        _fcl_pairs([(a, p) for a in range(A) for p in range(P)], ec, ey, (4.084, 1.85), ac, ay, sz, ref)
+        exact = box_signed_distance(ec, ey, (4.084, 1.85), ac, np.ascontiguousarray(ay), sz)
+        worst = max(worst, float(np.abs(exact - ref).max()))
+        if case == 0:
+            assert (ref < -1.0).any()  # deep overlaps, some boxes inside others
+    assert worst <= 1e-3 * CONFIRM_BAND
