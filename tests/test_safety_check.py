@@ -154,7 +154,7 @@ def test_t0_margins_are_the_reference_libraries_values():
         res = fcl.CollisionResult()
         if fcl.collide(*objs, fcl.CollisionRequest(num_max_contacts=8, enable_contact=True), res):
             return -max(c.penetration_depth for c in res.contacts)
-        return fcl.distance(*objs, fcl.DistanceRequest(), fcl.DistanceResult())
+        return max(fcl.distance(*objs, fcl.DistanceRequest(), fcl.DistanceResult()), 0.0)  # -1 = touching
 
     rng = np.random.default_rng(9)
     short = 0
