@@ -80,7 +80,7 @@ def test_compiled_box_distance_is_fcls():
 
 def test_fcl_confirms_only_within_a_band_far_wider_than_its_disagreement():
     # the verifier lets fcl recompute only pairs within CONFIRM_BAND of a decision: the compiled distance
-    # must agree with fcl far inside that band in the hard cases too (aligned and square boxes, one box
+    # must agree with fcl far inside that band in the hard cases too (aligned and perpendicular boxes, one box
     # inside the other, edges touching)
     from safety.collision import CONFIRM_BAND
 
