@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
+from safety import geos
 from safety.collision import CONFIRM_BAND, min_clearance, trajectory_collisions
 from safety.divider_heading import heading_pairs
 from safety.input import BOUNDARY, DIVIDER, FilterInput
@@ -31,6 +32,7 @@ from safety.polyline_distance import (
     box_polyline_distance,
     drop_repeats,
     make_polylines,
+    near_bounds,
     path_crossings,
 )
 from safety.poses import footprints, headings, substep_poses, wrap_angle
@@ -64,9 +66,22 @@ def barrier_bound(h0: np.ndarray, times: np.ndarray, cfg) -> np.ndarray:
     return np.minimum(h0, 0.0) * (1.0 - cfg.barrier_rate) ** np.asarray(times)
 
 
-def _agents(inp, cfg, tracks: Tracks, fp: _Footprints, times, failures, short_out) -> tuple[float, float, float, float]:
+def _decay(times: np.ndarray, cfg) -> np.ndarray | None:
+    """(1 - barrier_rate)^times, the factor of `barrier_bound` once per verification (None: no t0 rule)."""
+    return (1.0 - cfg.barrier_rate) ** times if cfg.t0_relaxation else None
+
+
+def _bound(h0: np.ndarray, times: np.ndarray, decay: np.ndarray | None) -> np.ndarray:
+    """`barrier_bound(h0, times, cfg)` with `decay` = `_decay(times, cfg)`: the same numbers."""
+    if decay is None:
+        return np.zeros(np.broadcast_shapes(np.shape(h0), times.shape))
+    return np.minimum(h0, 0.0) * decay
+
+
+def _agents(inp, cfg, tracks: Tracks, fp: _Footprints, times, decay, failures, short_out
+            ) -> tuple[float, float, float, float]:
     """(margin, t0 margin, collision margin, t0 collision) of the footprints `fp` at the sub-step `times`
-    (T, S); appends failures and the worst shortfall."""
+    (T, S) (`decay`: `_decay` of them flattened); appends failures and the worst shortfall."""
     if len(tracks) == 0:
         return math.inf, math.inf, math.inf, math.inf
     ego = inp.ego
@@ -92,13 +107,13 @@ def _agents(inp, cfg, tracks: Tracks, fp: _Footprints, times, failures, short_ou
         h = np.maximum(np.abs(d[..., 0]) - cfg.agent_front_margin, np.abs(d[..., 1]) - cfg.agent_side_margin)
         d0 = tracks.centers[:, 0] - c0
         h0 = np.maximum(np.abs(d0[:, 0]) - cfg.agent_front_margin, np.abs(d0[:, 1]) - cfg.agent_side_margin)
-        bound = barrier_bound(h0[:, None], tau[None], cfg)
+        bound = _bound(h0[:, None], tau[None], None if decay is None else decay[None])
         margin = float(h.min())
     else:
         size = (ego.length + 2 * cfg.agent_front_margin, ego.width + 2 * cfg.agent_side_margin)
         h0 = _cached(inp, ("h0", key, size), lambda: min_clearance(
             c0, np.zeros(1), size, tracks.centers[:, :1], tracks.yaws[:, :1], tracks.sizes, np.inf, T0_CONFIRM)[0][:, 0])
-        bound = barrier_bound(h0[:, None], tau[None], cfg)
+        bound = _bound(h0[:, None], tau[None], None if decay is None else decay[None])
         h, margin = min_clearance(e_ctr, e_yaw, size, a_pos, a_yaw, tracks.sizes, bound - cfg.tolerance)
     short = h < bound - cfg.tolerance
     if short.any():
@@ -119,7 +134,7 @@ class _Footprints:
 
     def polygons(self, idx) -> np.ndarray:
         """Shapely polygons of the poses `idx` (only the verdicts that shapely confirms need them)."""
-        return shapely.polygons(self.corners[idx])
+        return geos.polygons(self.corners[idx])
 
 
 _CACHE: OrderedDict = OrderedDict()  # id(input) -> (input, {key: value}): per-scene values reused across candidates
@@ -173,7 +188,7 @@ def _polyline_geometry(poly: Polylines, i: int):
     e = int(poly.first[i + 1]) if i + 1 < len(poly) else len(poly.a)
     if e - f == 1 and (poly.a[f] == poly.b[f]).all():
         return shapely.Point(poly.a[f])
-    return shapely.linestrings(np.vstack([poly.a[f:e], poly.b[e - 1:e]]))
+    return geos.linestrings(np.vstack([poly.a[f:e], poly.b[e - 1:e]]))
 
 
 def _map_lines(inp, label: int, cfg, idx) -> np.ndarray:
@@ -198,9 +213,7 @@ def _polylines(inp, label: int, cfg) -> Polylines:
 
 def _near(bounds: np.ndarray, bbox: np.ndarray, dist: float) -> np.ndarray:
     """(L,) bool: lines whose bounding box (L, 4) comes within `dist` of bbox (xmin, ymin, xmax, ymax)."""
-    b = bounds
-    return ((b[:, 0] <= bbox[2] + dist) & (b[:, 2] >= bbox[0] - dist)
-            & (b[:, 1] <= bbox[3] + dist) & (b[:, 3] >= bbox[1] - dist))
+    return near_bounds(bounds, bbox, float(dist))
 
 
 def _t0_boundary(inp, cfg) -> np.ndarray:
@@ -208,31 +221,31 @@ def _t0_boundary(inp, cfg) -> np.ndarray:
     is short or within the band of it (it sets the barrier bound there)."""
     poly = _polylines(inp, BOUNDARY, cfg)
     fp = _t0_footprint(inp)
-    h0 = box_polyline_distance(poly, fp.centers, fp.yaws, *fp.half)[0][:, 0] - cfg.boundary_margin
+    h0 = box_polyline_distance(poly, fp.centers, fp.yaws, *fp.half, points=False)[0][:, 0] - cfg.boundary_margin
     idx = np.nonzero(h0 <= MAP_CONFIRM_BAND)[0]
     if len(idx):
-        h0[idx] = shapely.distance(_map_lines(inp, BOUNDARY, cfg, idx), fp.polygons(0)) - cfg.boundary_margin
+        h0[idx] = geos.distance(_map_lines(inp, BOUNDARY, cfg, idx), fp.polygons(0)) - cfg.boundary_margin
     return h0
 
 
-def _boundary(inp, cfg, fp: _Footprints, path, times, failures, short_out) -> tuple[float, float]:
+def _boundary(inp, cfg, fp: _Footprints, path, times, decay, failures, short_out) -> tuple[float, float]:
     reach = cfg.boundary_margin + cfg.prefilter_distance
     poly = _polylines(inp, BOUNDARY, cfg)
     near = np.nonzero(_near(poly.bounds, fp.bbox, reach))[0]
     if len(near) == 0:
         return math.inf, math.inf
-    dist = box_polyline_distance(poly, fp.centers, fp.yaws, *fp.half, lines=near)[0] - cfg.boundary_margin
+    dist = box_polyline_distance(poly, fp.centers, fp.yaws, *fp.half, lines=near, points=False)[0] - cfg.boundary_margin
     h0 = _cached(inp, ("boundary_h0", cfg.map_score_threshold, cfg.boundary_margin),
                  lambda: _t0_boundary(inp, cfg))[near]  # plan-independent
     crossed, undecided = path_crossings(poly, path, near)
     if undecided.any():
         crossed[undecided] = shapely.intersects(_map_lines(inp, BOUNDARY, cfg, near[undecided]), _line(path))
-    bound = barrier_bound(h0[:, None], times[None], cfg)
+    bound = _bound(h0[:, None], times[None], None if decay is None else decay[None])
     # shapely decides every value within the band of its bound, and the reported minimum
     confirm = np.abs(dist - (bound - cfg.tolerance)) <= MAP_CONFIRM_BAND
     confirm.flat[int(np.argmin(dist))] = True
     b_idx, p_idx = np.nonzero(confirm)
-    dist[b_idx, p_idx] = (shapely.distance(_map_lines(inp, BOUNDARY, cfg, near[b_idx]), fp.polygons(p_idx))
+    dist[b_idx, p_idx] = (geos.distance(_map_lines(inp, BOUNDARY, cfg, near[b_idx]), fp.polygons(p_idx))
                           - cfg.boundary_margin)
     dist[crossed] = np.minimum(dist[crossed], -cfg.boundary_margin)
     short = dist < bound - cfg.tolerance
@@ -247,12 +260,14 @@ def _boundary(inp, cfg, fp: _Footprints, path, times, failures, short_out) -> tu
 def _shapely_heading_error(lines: np.ndarray, polys: np.ndarray, yaws: np.ndarray) -> np.ndarray:
     """(N,) [rad] heading error (modulo pi) of poses against the local direction of `lines` at the point
     nearest to each footprint polygon, all in shapely."""
-    near = shapely.get_point(shapely.shortest_line(lines, polys), 0)  # the point on the divider
-    s = shapely.line_locate_point(lines, near)
-    length = shapely.length(lines)
-    ends = np.concatenate([np.clip(s - CHORD, 0, length), np.clip(s + CHORD, 0, length)])
-    a, b = np.split(shapely.get_coordinates(shapely.line_interpolate_point(np.concatenate([lines, lines]), ends)), 2)
-    err = np.abs(wrap_angle(yaws - np.arctan2(b[:, 1] - a[:, 1], b[:, 0] - a[:, 0])))
+    near = geos.nearest_point_on(lines, polys)  # the point on the divider
+    s = geos.line_locate_point(lines, near)
+    length = geos.length(lines)
+    # the chord's ends, clipped to the line (np.clip's values, without its per-call overhead)
+    ends = np.minimum(np.maximum(np.concatenate([s - CHORD, s + CHORD]), 0.0), np.concatenate([length, length]))
+    xy = geos.coordinates(geos.line_interpolate_point(np.concatenate([lines, lines]), ends))
+    n = len(lines)
+    err = np.abs(wrap_angle(yaws - np.arctan2(xy[n:, 1] - xy[:n, 1], xy[n:, 0] - xy[:n, 0])))
     return np.minimum(err, np.pi - err)
 
 
@@ -272,14 +287,14 @@ def _heading_margin(inp, cfg, fp: _Footprints, keep: np.ndarray, bound: np.ndarr
         return per_pose
     lines = _map_lines(inp, DIVIDER, cfg, keep[li[confirm]])
     polys = fp.polygons(pi[confirm])
-    inside[confirm] = shapely.distance(lines, polys) <= cfg.divider_radius
+    inside[confirm] = geos.distance(lines, polys) <= cfg.divider_radius
     margin[confirm] = cfg.max_heading_error - _shapely_heading_error(lines, polys, fp.yaws[pi[confirm]])
     out = np.full(len(fp.yaws), np.inf)
     np.minimum.at(out, pi[inside], margin[inside])
     return out
 
 
-def _direction(inp, cfg, fp: _Footprints, times, failures, short_out) -> tuple[float, float]:
+def _direction(inp, cfg, fp: _Footprints, times, decay, failures, short_out) -> tuple[float, float]:
     poly = _polylines(inp, DIVIDER, cfg)
     near = _near(poly.bounds, fp.bbox, cfg.divider_radius)
     if not near.any():
@@ -289,7 +304,7 @@ def _direction(inp, cfg, fp: _Footprints, times, failures, short_out) -> tuple[f
     h0 = _cached(inp, ("direction_h0", cfg.map_score_threshold, cfg.divider_radius, cfg.max_heading_error),
                  lambda: float(_heading_margin(inp, cfg, _t0_footprint(inp), np.ones(len(poly), bool),
                                                np.full(1, np.inf), MAP_CONFIRM_BAND)[0]))
-    bound = np.broadcast_to(barrier_bound(h0, times, cfg), times.shape)
+    bound = np.broadcast_to(_bound(h0, times, decay), times.shape)
     m = _heading_margin(inp, cfg, fp, near, bound)
     short = m < bound - cfg.tolerance
     if short.any():
@@ -318,16 +333,17 @@ def verify(inp: FilterInput, plan: np.ndarray, cfg, tracks: Tracks | None = None
     fp = _Footprints(pos.reshape(P, 2), yaws.reshape(P), inp.ego)
     agent_f: list[str] = []
     agent_s: list[float] = []
-    am, am0, cm, cm0 = _agents(inp, cfg, tracks, fp, times, agent_f, agent_s)
+    decay = _decay(tau, cfg)
+    am, am0, cm, cm0 = _agents(inp, cfg, tracks, fp, times, decay, agent_f, agent_s)
     bbox0 = _t0_footprint(inp).bbox
     fp.bbox = np.concatenate([np.minimum(fp.bbox[:2], bbox0[:2]), np.maximum(fp.bbox[2:], bbox0[2:])])
     path = np.vstack([np.zeros((1, 2)), plan])
     bound_f: list[str] = []
     bound_s: list[float] = []
-    bm, bm0 = _boundary(inp, cfg, fp, path, tau, bound_f, bound_s)
+    bm, bm0 = _boundary(inp, cfg, fp, path, tau, decay, bound_f, bound_s)
     dir_f: list[str] = []
     dir_s: list[float] = []
-    dm, dm0 = _direction(inp, cfg, fp, tau, dir_f, dir_s)
+    dm, dm0 = _direction(inp, cfg, fp, tau, decay, dir_f, dir_s)
     kin = kinematic_violations(plan, inp.dt, inp.ego.speed, inp.ego.accel, cfg, cfg.tolerance) \
         if kinematics is None else kinematics
     shortfall = 0.0

@@ -34,7 +34,9 @@ def _wrap(x):  # pragma: no cover (compiled)
 @njit(cache=True)
 def _heading_kernel(a, b, first, s0, seg_length, length, last, offset, keys, lines, centers, yaws, hl, hw,
                     radius, band, chord, max_error, bound, tol, confirm_min_below):  # pragma: no cover (compiled)
-    dist, seg, par = box_polyline_kernel(a, b, first, lines, centers, yaws, hl, hw)  # (L, P)
+    # only pairs within radius + band count: farther segments are skipped (their pairs come back inf); the
+    # margin of 1e-6 m keeps the skip test's rounding from dropping a segment just inside
+    dist, seg, par = box_polyline_kernel(a, b, first, lines, centers, yaws, hl, hw, radius + band + 1e-6)  # (L, P)
     L, P = dist.shape
     n = 0
     for i in range(L):

@@ -60,24 +60,43 @@ def profile(plan: np.ndarray, dt: float, speed0: float, accel0: float = 0.0) -> 
                                     float(accel0), float(STATIONARY), float(MIN_ARC)))
 
 
-def _limits(p: Profile, cfg) -> list[tuple[float, float, bool, str]]:
-    """(worst value, limit, upper limit?, message) for every limit but reversing."""
-    v, a_max, a_min = p.speed.max(), p.accel.max(), p.accel.min()
-    j, k, lat = np.abs(p.jerk).max(), p.curvature.max(), p.lat_accel.max()
-    return [(v, cfg.max_speed, True, f"speed {v:.2f} > {cfg.max_speed} m/s"),
-            (a_max, cfg.max_accel, True, f"accel {a_max:.2f} > {cfg.max_accel} m/s^2"),
-            (a_min, cfg.min_accel, False, f"accel {a_min:.2f} < {cfg.min_accel} m/s^2"),
-            (j, cfg.max_jerk, True, f"|jerk| {j:.2f} > {cfg.max_jerk} m/s^3"),
-            (k, cfg.max_curvature, True, f"curvature {k:.3f} > {cfg.max_curvature} 1/m"),
-            (lat, cfg.max_lat_accel, True, f"lateral accel {lat:.2f} > {cfg.max_lat_accel} m/s^2")]
+@njit(cache=True)
+def _extremes_kernel(speed, accel, jerk, curvature, lat, progress):  # pragma: no cover (compiled)
+    """max speed, max accel, min accel, max |jerk|, max curvature, max lateral accel: numpy's max / min (a
+    NaN anywhere gives NaN); and the smallest progress that is a number (NaN only where none is)."""
+    v, a_max, a_min, j, k, la, prog = speed[0], accel[0], accel[0], abs(jerk[0]), curvature[0], lat[0], progress[0]
+    for t in range(1, speed.shape[0]):
+        v = v if v >= speed[t] or v != v else speed[t]
+        a_max = a_max if a_max >= accel[t] or a_max != a_max else accel[t]
+        a_min = a_min if a_min <= accel[t] or a_min != a_min else accel[t]
+        j = j if j >= abs(jerk[t]) or j != j else abs(jerk[t])
+        k = k if k >= curvature[t] or k != k else curvature[t]
+        la = la if la >= lat[t] or la != la else lat[t]
+        prog = progress[t] if progress[t] < prog or prog != prog else prog
+    return v, a_max, a_min, j, k, la, prog
+
+
+# (limit's FilterConfig field, upper limit?, message with the value and the limit)
+_LIMITS = (("max_speed", True, "speed {:.2f} > {} m/s"), ("max_accel", True, "accel {:.2f} > {} m/s^2"),
+           ("min_accel", False, "accel {:.2f} < {} m/s^2"), ("max_jerk", True, "|jerk| {:.2f} > {} m/s^3"),
+           ("max_curvature", True, "curvature {:.3f} > {} 1/m"),
+           ("max_lat_accel", True, "lateral accel {:.2f} > {} m/s^2"))
+
+
+def _limits(p: Profile, cfg) -> tuple[list[tuple[float, float, bool, str]], float]:
+    """(worst value, limit, upper limit?, message format) for every limit but reversing, and the smallest
+    progress along the previous heading [m] (reversing)."""
+    *worst, prog = _extremes_kernel(p.speed, p.accel, p.jerk, p.curvature, p.lat_accel, p.progress)
+    return [(value, getattr(cfg, name), upper, msg)
+            for value, (name, upper, msg) in zip(worst, _LIMITS, strict=True)], prog
 
 
 def _broken(value: float, limit: float, upper: bool, tol: float) -> bool:
     return value > limit + tol if upper else value < limit - tol
 
 
-def _reversing(p: Profile, tol: float) -> bool:
-    return bool((p.progress < -max(tol, STATIONARY)).any())  # standstill jitter below STATIONARY is not reversing
+def _reversing(progress: float, tol: float) -> bool:
+    return bool(progress < -max(tol, STATIONARY))  # standstill jitter below STATIONARY is not reversing
 
 
 def kinematic_violations(plan: np.ndarray, dt: float, speed0: float, accel0: float, cfg, tol: float) -> list[str]:
@@ -85,8 +104,9 @@ def kinematic_violations(plan: np.ndarray, dt: float, speed0: float, accel0: flo
     p = profile(plan, dt, speed0, accel0)
     if len(p.speed) == 0:
         return []
-    out = [msg for value, limit, upper, msg in _limits(p, cfg) if _broken(value, limit, upper, tol)]
-    if _reversing(p, tol):
+    limits, progress = _limits(p, cfg)
+    out = [msg.format(value, limit) for value, limit, upper, msg in limits if _broken(value, limit, upper, tol)]
+    if _reversing(progress, tol):
         out.append("reversing")
     return out
 
@@ -97,7 +117,8 @@ def kinematic_excess(plan: np.ndarray, dt: float, speed0: float, accel0: float, 
     p = profile(plan, dt, speed0, accel0)
     if len(p.speed) == 0:
         return 0.0
-    if _reversing(p, tol):
+    limits, progress = _limits(p, cfg)
+    if _reversing(progress, tol):
         return math.inf
-    return max([abs(value - limit) / max(abs(limit), 1e-9) for value, limit, upper, _ in _limits(p, cfg)
+    return max([abs(value - limit) / max(abs(limit), 1e-9) for value, limit, upper, _ in limits
                 if _broken(value, limit, upper, tol)], default=0.0)

@@ -51,10 +51,34 @@ class Polylines:
         return last, offset, self.s0 + offset[self.line]
 
 
+@njit(cache=True)
+def near_bounds(bounds, bbox, dist):  # pragma: no cover (compiled)
+    """(L,) bool: lines whose bounding box (L, 4) (xmin, ymin, xmax, ymax) comes within `dist` [m] of
+    `bbox` (4,)."""
+    L = bounds.shape[0]
+    out = np.empty(L, np.bool_)
+    x0, y0, x1, y1 = bbox[0] - dist, bbox[1] - dist, bbox[2] + dist, bbox[3] + dist
+    for i in range(L):
+        out[i] = bounds[i, 0] <= x1 and bounds[i, 2] >= x0 and bounds[i, 1] <= y1 and bounds[i, 3] >= y0
+    return out
+
+
+@njit(cache=True)
+def _drop_repeats_kernel(p, tol):  # pragma: no cover (compiled)
+    """numpy's arithmetic: a point is kept where sqrt(dx^2 + dy^2) to the point before it exceeds `tol`."""
+    N = p.shape[0]
+    keep = np.ones(N, np.bool_)
+    for k in range(1, N):
+        dx, dy = p[k, 0] - p[k - 1, 0], p[k, 1] - p[k - 1, 1]
+        keep[k] = np.sqrt(dx * dx + dy * dy) > tol
+    return p[keep]
+
+
 def drop_repeats(points: np.ndarray) -> np.ndarray:
-    """(N', 2) `points` (N, 2) without consecutive points closer than DEGENERATE."""
-    p = np.asarray(points, np.float64)
-    return p[np.concatenate([[True], np.linalg.norm(np.diff(p, axis=0), axis=1) > DEGENERATE])]
+    """(N', 2) `points` (N, 2) without consecutive points closer than DEGENERATE (each compared with the
+    point just before it, kept or not)."""
+    p = np.ascontiguousarray(points, np.float64).reshape(-1, 2)
+    return _drop_repeats_kernel(p, DEGENERATE) if len(p) else p
 
 
 @njit(cache=True)
@@ -137,7 +161,10 @@ def make_polylines(points: list[np.ndarray]) -> Polylines:
 
 
 @njit(cache=True)
-def box_polyline_kernel(a, b, first, lines, centers, yaws, hl, hw):  # pragma: no cover (compiled)
+def box_polyline_kernel(a, b, first, lines, centers, yaws, hl, hw, cutoff):  # pragma: no cover (compiled)
+    """`cutoff` [m]: segments that cannot come closer than it are skipped, so a pair whose distance is below
+    it gets the same distance, segment and parameter as without one; any other pair a value at or above it
+    (inf where every segment was skipped). np.inf: every pair exact."""
     S, P = a.shape[0], centers.shape[0]
     L = lines.shape[0]
     dist = np.empty((L, P))
@@ -161,7 +188,7 @@ def box_polyline_kernel(a, b, first, lines, centers, yaws, hl, hw):  # pragma: n
                 vv = vx * vx + vy * vy
                 t0 = 0.0 if vv <= 0.0 else min(max(-(px * vx + py * vy) / vv, 0.0), 1.0)
                 ex, ey = px + t0 * vx, py + t0 * vy
-                if np.sqrt(ex * ex + ey * ey) - diag >= best:  # the centre's distance minus the half diagonal
+                if np.sqrt(ex * ex + ey * ey) - diag >= min(best, cutoff):  # the centre's distance minus the half diagonal
                     continue
                 sep = max(px, qx) < -hl or min(px, qx) > hl or max(py, qy) < -hw or min(py, qy) > hw
                 if not sep:  # the segment's own normal
@@ -198,22 +225,25 @@ def box_polyline_kernel(a, b, first, lines, centers, yaws, hl, hw):  # pragma: n
 
 
 def box_polyline_distance(poly: Polylines, centers: np.ndarray, yaws: np.ndarray, half_length: float,
-                          half_width: float, lines: np.ndarray | None = None
-                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                          half_width: float, lines: np.ndarray | None = None, points: bool = True
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """Exact distance from boxes at P poses to L polylines (zero where they meet).
 
     centers (P, 2) [m] box centres, yaws (P,) [rad], half sizes [m]; `lines`: indices of the polylines to
     measure (default all; L = their count, rows in that order).
     Returns dist (L, P) [m], the nearest segment (L, P) (the first, on ties) and the nearest point on the
-    polyline (L, P, 2) [m] (where the box and the polyline meet, the point where that segment enters the box).
+    polyline (L, P, 2) [m] (where the box and the polyline meet, the point where that segment enters the box;
+    None unless `points`).
     """
     lines = np.arange(len(poly)) if lines is None else np.asarray(lines, np.int64)
     L, P = len(lines), len(centers)
     if L == 0 or P == 0:
-        return np.zeros((L, P)), np.zeros((L, P), int), np.zeros((L, P, 2))
+        return np.zeros((L, P)), np.zeros((L, P), int), np.zeros((L, P, 2)) if points else None
     dist, seg, t = box_polyline_kernel(poly.a, poly.b, poly.first, lines, np.ascontiguousarray(centers, np.float64),
                                         np.ascontiguousarray(yaws, np.float64), float(half_length),
-                                        float(half_width))
+                                        float(half_width), np.inf)
+    if not points:
+        return dist, seg, None
     return dist, seg, poly.a[seg] + t[..., None] * (poly.b[seg] - poly.a[seg])
 
 

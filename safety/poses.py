@@ -51,18 +51,33 @@ def trajectory(plan: np.ndarray, dt: float) -> np.ndarray:
     return np.column_stack([plan, headings(plan), speed])
 
 
+@njit(cache=True)
+def _substep_kernel(plan, yaw, substeps):  # pragma: no cover (compiled)
+    """numpy's arithmetic: alpha = k / S, pos = prev + alpha * (p - prev), time = t + alpha."""
+    T = plan.shape[0]
+    pos = np.empty((T, substeps, 2))
+    yaws = np.empty((T, substeps))
+    times = np.empty((T, substeps))
+    px, py = 0.0, 0.0
+    for t in range(T):
+        dx, dy = plan[t, 0] - px, plan[t, 1] - py
+        for k in range(substeps):
+            alpha = (k + 1) / substeps
+            pos[t, k, 0] = px + alpha * dx
+            pos[t, k, 1] = py + alpha * dy
+            yaws[t, k] = yaw[t]
+            times[t, k] = t + alpha
+        px, py = plan[t, 0], plan[t, 1]
+    return pos, yaws, times
+
+
 def substep_poses(plan: np.ndarray, yaw: np.ndarray, substeps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Poses at fractions (1..S)/S of every interval.
+    """Poses at fractions (1..S)/S of every interval (one compiled pass).
 
     Returns positions (T, S, 2) [m], headings (T, S) [rad] (pose t's), times (T, S) [steps since t0].
     """
-    plan = np.asarray(plan, np.float64)
-    prev = np.vstack([np.zeros((1, 2)), plan[:-1]])
-    alpha = np.arange(1, substeps + 1) / substeps  # (S,)
-    pos = prev[:, None, :] + alpha[None, :, None] * (plan - prev)[:, None, :]
-    yaws = np.repeat(np.asarray(yaw)[:, None], substeps, axis=1)
-    times = np.arange(len(plan))[:, None] + alpha[None, :]
-    return pos, yaws, times
+    return _substep_kernel(np.ascontiguousarray(plan, np.float64).reshape(-1, 2),
+                           np.ascontiguousarray(yaw, np.float64).reshape(-1), int(substeps))
 
 
 def box_corners(center: np.ndarray, yaw: np.ndarray, length: np.ndarray | float, width: np.ndarray | float

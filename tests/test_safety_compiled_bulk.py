@@ -1,16 +1,28 @@
 """The compiled passes of the verifier's per-plan bulk equal the numpy code they replaced, bit for bit:
-the divider heading pairs, the agent tracks, the headings of a plan and the input checks."""
+the divider heading pairs, the agent tracks, the headings, sub-step poses and kinematic extremes of a plan,
+repeated points, the input checks; the box-to-polyline distance with a cutoff equals it without one below
+the cutoff; and the verifier's shapely calls at shapely's compiled layer (safety.geos) give the public
+functions' geometries and numbers."""
 
 import dataclasses
 
 import numpy as np
+import shapely
 
-from safety import FilterConfig
+from safety import FilterConfig, geos
 from safety.divider_heading import heading_pairs
 from safety.input import EgoState, FilterInput
+from safety.kinematics import _extremes_kernel
 from safety.linearize import iterate_headings
-from safety.polyline_distance import box_polyline_distance, local_direction, make_polylines
-from safety.poses import STATIONARY, headings, wrap_angle
+from safety.polyline_distance import (
+    DEGENERATE,
+    box_polyline_distance,
+    box_polyline_kernel,
+    drop_repeats,
+    local_direction,
+    make_polylines,
+)
+from safety.poses import STATIONARY, headings, substep_poses, wrap_angle
 from safety.random_scene import random_scene
 from safety.tracks import agent_tracks
 from safety.validate import validate_input
@@ -152,3 +164,88 @@ def test_input_checks_name_the_first_bad_field():
     mask[2, 0] = False
     assert validate_input(R(base, mode_trajs=trajs, mode_mask=mask)) is None
     assert isinstance(base, FilterInput)
+
+
+def test_substep_poses_equal_numpy():
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        T, S = int(rng.integers(1, 40)), int(rng.integers(1, 7))
+        plan = np.cumsum(rng.normal(0.0, 3.0, (T, 2)), 0) * 10.0 ** rng.uniform(-3, 3)
+        yaw = rng.normal(size=T)
+        prev = np.vstack([np.zeros((1, 2)), plan[:-1]])
+        alpha = np.arange(1, S + 1) / S
+        ref = (prev[:, None, :] + alpha[None, :, None] * (plan - prev)[:, None, :],
+               np.repeat(yaw[:, None], S, axis=1), np.arange(T)[:, None] + alpha[None, :])
+        for a, b in zip(substep_poses(plan, yaw, S), ref, strict=True):
+            assert a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
+def test_drop_repeats_equal_numpy():
+    rng = np.random.default_rng(12)
+    for _ in range(500):
+        n = int(rng.integers(1, 30))
+        p = rng.normal(size=(n, 2)) * 10.0 ** rng.uniform(-12, 3)
+        for k in np.nonzero(rng.random(n) < 0.3)[0]:  # repeats and near-repeats at the threshold's scale
+            if k:
+                p[k] = p[k - 1] + rng.normal(size=2) * 10.0 ** rng.uniform(-13, -8)
+        ref = p[np.concatenate([[True], np.linalg.norm(np.diff(p, axis=0), axis=1) > DEGENERATE])]
+        got = drop_repeats(p)
+        assert got.shape == ref.shape and got.tobytes() == ref.tobytes()
+
+
+def test_kinematic_extremes_equal_numpy():
+    rng = np.random.default_rng(13)
+    for k in range(500):
+        T = int(rng.integers(1, 9))
+        arrays = [rng.normal(size=T) for _ in range(6)]
+        if k % 3 == 0:  # NaN propagates through max / min as in numpy
+            for a in arrays:
+                a[rng.random(T) < 0.3] = np.nan
+        speed, accel, jerk, curvature, lat, progress = arrays
+        got = _extremes_kernel(*arrays)
+        ref = (speed.max(), accel.max(), accel.min(), np.abs(jerk).max(), curvature.max(), lat.max())
+        for g, r in zip(got[:6], ref, strict=True):
+            assert g == r or (np.isnan(g) and np.isnan(r))
+        for limit in (-0.5, 0.0, 0.5):  # the reversing test: some progress below the limit
+            assert bool(got[6] < limit) == bool((progress < limit).any())
+
+
+def test_box_polyline_cutoff_keeps_every_pair_below_it():
+    rng = np.random.default_rng(14)
+    below = 0
+    for _ in range(300):
+        lines = [np.cumsum(rng.normal(0.0, 10.0 ** rng.uniform(-1, 0.7), (rng.integers(1, 25), 2)), 0)
+                 + rng.normal(0.0, 6.0, 2) for _ in range(rng.integers(1, 8))]
+        poly = make_polylines(lines)
+        P = int(rng.integers(1, 30))
+        centers, yaws = rng.normal(0.0, 6.0, (P, 2)), rng.normal(size=P)
+        idx = np.arange(len(poly), dtype=np.int64)
+        cutoff = 2.0 + 2e-6
+        d0, s0, t0 = box_polyline_kernel(poly.a, poly.b, poly.first, idx, centers, yaws, 2.04, 0.925, np.inf)
+        d1, s1, t1 = box_polyline_kernel(poly.a, poly.b, poly.first, idx, centers, yaws, 2.04, 0.925, cutoff)
+        m = d0 < cutoff
+        assert np.array_equal(d0[m], d1[m]) and np.array_equal(s0[m], s1[m]) and np.array_equal(t0[m], t1[m])
+        assert (d1[~m] >= cutoff).all()
+        below += int(m.sum())
+    assert below > 1000
+
+
+def test_geos_calls_equal_shapely():
+    rng = np.random.default_rng(15)
+    for _ in range(300):
+        n = int(rng.integers(1, 4))
+        coords = [np.cumsum(rng.normal(0.0, 3.0, (int(rng.integers(2, 20)), 2)), 0) for _ in range(n)]
+        lines = np.array([geos.linestrings(c) for c in coords], dtype=object)
+        assert all(a.wkb == shapely.linestrings(c).wkb for a, c in zip(lines, coords, strict=True))
+        corners = rng.normal(0.0, 3.0, (n, 4, 2))
+        polys = geos.polygons(corners)
+        assert [p.wkb for p in polys] == [p.wkb for p in shapely.polygons(corners)]
+        assert geos.polygons(corners[0]).wkb == shapely.polygons(corners[0]).wkb  # one polygon, not an array
+        assert np.array_equal(geos.distance(lines, polys), shapely.distance(lines, polys))
+        near = geos.nearest_point_on(lines, polys)
+        assert [p.wkb for p in near] == [p.wkb for p in shapely.get_point(shapely.shortest_line(lines, polys), 0)]
+        assert np.array_equal(geos.line_locate_point(lines, near), shapely.line_locate_point(lines, near))
+        assert np.array_equal(geos.length(lines), shapely.length(lines))
+        at = rng.uniform(-1.0, 12.0, n)
+        assert np.array_equal(geos.coordinates(geos.line_interpolate_point(lines, at)),
+                              shapely.get_coordinates(shapely.line_interpolate_point(lines, at)))
