@@ -1,12 +1,10 @@
 """Property test over random scenes, per backend: no exception; `solved` passes the verifier; safe plans
 come back unchanged; QP and NLP agree on small feasible cases.
 
-Default run: 1,000 scenes for QP and 150 for NLP (NLP solves take tens of ms). The full 1,000 for NLP:
-    SAFETY_PROPERTY_FULL=1 .venv/bin/python -m pytest -q tests/test_safety_property.py
+1,000 scenes for each backend in the default run (the issue's count; the NLP's take ~20 s on this machine).
 """
 
 import math
-import os
 
 import numpy as np
 import pytest
@@ -18,8 +16,7 @@ from safety.check import verify
 from safety.objective import cost_matrix
 from safety.random_scene import random_scene
 
-FULL = os.environ.get("SAFETY_PROPERTY_FULL", "") not in ("", "0")
-EXAMPLES = {"qp": 1000, "nlp": 1000 if FULL else 150}
+EXAMPLES = {"qp": 1000, "nlp": 1000}
 FILTERS = {b: SafetyFilter(FilterConfig(backend=b)) for b in ("qp", "nlp")}
 H = cost_matrix(6, FilterConfig())
 
