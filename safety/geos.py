@@ -4,9 +4,10 @@ shapely 2.0's public functions (`shapely.distance`, `shapely.polygons`, ...) are
 the vectorised GEOS functions of `shapely.lib`: a decorator that marks object arrays read-only while GEOS
 runs without the GIL, and argument handling. On the one or two geometries the verifier confirms at a time
 that wrapper costs ~10 us a call, three to four times the GEOS work itself. These are the same `shapely.lib`
-calls the public functions make for these arguments (shapely 2.0.x, as pinned in pyproject.toml), so every
-number is GEOS's own, as before; the verifier calls them from one thread on arrays it does not share.
-Where a shapely version lacks one of them, the public function is used instead.
+calls the public functions make for these arguments in shapely 2.0.x (as pinned in pyproject.toml), so
+every number is GEOS's own, as before; the verifier calls them from one thread on arrays it does not share.
+With any other shapely version (whose compiled layer may take other arguments) the public functions are
+used instead.
 """
 
 from __future__ import annotations
@@ -14,7 +15,8 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
-try:
+COMPILED = shapely.__version__.startswith("2.0.")  # the layer these calls were checked against
+if COMPILED:
     from shapely import lib as _lib
 
     _distance = _lib.distance
@@ -27,9 +29,6 @@ try:
     _linearrings = _lib.linearrings
     _linestrings = _lib.linestrings
     _polygons = _lib.polygons
-    COMPILED = True
-except (ImportError, AttributeError):  # pragma: no cover (another shapely layout: the public functions)
-    COMPILED = False
 
 
 def distance(a, b) -> np.ndarray:
@@ -40,7 +39,7 @@ def distance(a, b) -> np.ndarray:
 def nearest_point_on(lines, others):
     """The point of each of `lines` nearest to the geometry in `others` (broadcast): the first point of
     `shapely.shortest_line(lines, others)`."""
-    if not COMPILED:  # pragma: no cover
+    if not COMPILED:
         return shapely.get_point(shapely.shortest_line(lines, others), 0)
     return _get_point(_shortest_line(lines, others), np.intc(0))
 
@@ -62,7 +61,7 @@ def length(geometries) -> np.ndarray:
 
 def coordinates(geometries) -> np.ndarray:
     """(N, 2) x, y of every point of the geometries, as `shapely.get_coordinates`."""
-    if not COMPILED:  # pragma: no cover
+    if not COMPILED:
         return shapely.get_coordinates(geometries)
     return _get_coordinates(np.asarray(geometries, dtype=np.object_), False, False)
 
@@ -70,7 +69,7 @@ def coordinates(geometries) -> np.ndarray:
 def polygons(corners: np.ndarray):
     """Polygons without holes from their corners (..., K, 2) [m] (rings closed by GEOS), as
     `shapely.polygons(corners)`: one geometry for (K, 2), an object array otherwise."""
-    if not COMPILED:  # pragma: no cover
+    if not COMPILED:
         return shapely.polygons(corners)
     rings = _linearrings(np.asarray(corners, np.float64))
     shape = rings.shape + (0,) if isinstance(rings, np.ndarray) else (0,)
@@ -79,6 +78,6 @@ def polygons(corners: np.ndarray):
 
 def linestrings(coords: np.ndarray):
     """Line strings from their points (..., N, 2) [m], as `shapely.linestrings(coords)`."""
-    if not COMPILED:  # pragma: no cover
+    if not COMPILED:
         return shapely.linestrings(coords)
     return _linestrings(np.asarray(coords, np.float64))

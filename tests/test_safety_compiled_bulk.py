@@ -7,6 +7,7 @@ functions' geometries and numbers."""
 import dataclasses
 
 import numpy as np
+import pytest
 import shapely
 
 from safety import FilterConfig, geos
@@ -230,7 +231,11 @@ def test_box_polyline_cutoff_keeps_every_pair_below_it():
     assert below > 1000
 
 
-def test_geos_calls_equal_shapely():
+@pytest.mark.parametrize("compiled", [True, False], ids=["shapely.lib", "public"])
+def test_geos_calls_equal_shapely(compiled, monkeypatch):
+    if compiled and not geos.COMPILED:
+        pytest.skip(f"shapely {shapely.__version__}: safety.geos uses the public functions")
+    monkeypatch.setattr(geos, "COMPILED", compiled)
     rng = np.random.default_rng(15)
     for _ in range(300):
         n = int(rng.integers(1, 4))
