@@ -3,9 +3,13 @@
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from safety import FilterConfig, SafetyFilter
+from safety.random_scene import random_scene
 from vad.cli import main
+from vad.commands.bench_filter import _warm
 
 REAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "nuscenes-mini-scenarionet"
 
@@ -30,6 +34,19 @@ def test_bench_filter_tiny(tmp_path, capsys):
     assert (out / "threshold_sweep.png").stat().st_size > 1000
     assert (out / "time_budget.png").stat().st_size > 1000
     assert "threshold sweep" in capsys.readouterr().out
+
+
+def test_bench_times_plans_with_every_structure_built():
+    """The benchmark's warm-up builds every OSQP structure of the horizon: no timed plan builds one."""
+    f = SafetyFilter(FilterConfig(backend="qp"))
+    rng = np.random.default_rng(3)
+    scenes = [random_scene(rng, n, 20, near_fraction=0.5) for n in (0, 4, 8, 16, 32, 64) for _ in range(3)]
+    _warm(f, scenes[0])
+    built = len(f.backend._problems) + len(f.backend._path_problems)
+    assert built > 0
+    statuses = {f.filter(s).status.value for s in scenes}
+    assert len(f.backend._problems) + len(f.backend._path_problems) == built
+    assert statuses & {"solved", "relaxed", "fallback"}  # the search ran, not only unchanged plans
 
 
 def test_bench_filter_rejects_unknown_backend(tmp_path):

@@ -8,7 +8,8 @@ agents close to the plan, the rest anywhere in the 60 m x 30 m perception range)
 whole filter call per plan (median / p99, all plans and the plans that needed the filter), status counts, the
 feasibility rate (unchanged or solved), the share of returned and of raw plans whose real footprint hits an
 agent after t0 (`collision_rate`, `raw_collision_rate`), the solver iterations, and the ratio to a bare OSQP
-solve of the same size (the solver's own floor). The first call per case, which builds the problem structures, is
+solve of the same size (the solver's own floor). Before a case is timed the filter warms up and builds every
+problem structure of the horizon (`_warm`), so the per-plan figures are the steady state; that time is
 reported apart (build_ms). A threshold sweep (agent and boundary margins scaled) shows the
 safety-vs-deviation trade-off as a curve (printed, and a PNG): the mean L2 deviation against the share of
 plans that fail the paper's thresholds (with the t0 rule) and the real-footprint collision rate. With
@@ -88,6 +89,16 @@ def _bare_osqp_ms(inp, cfg, repeats: int = 20) -> float:
         s.solve(raise_error=False)
         times.append(1e3 * (time.perf_counter() - t))
     return float(np.median(times))
+
+
+def _warm(f, inp) -> None:
+    """Before a case is timed: the filter's warm-up (as `vad filter` does: the compiled code and the braking
+    profile's linear programme loaded) and every problem structure of the horizon built (`build_all`, as
+    under a time budget), so that the per-plan figures are the steady state and no plan carries a one-time
+    build (an OSQP structure ~1 ms, an IPOPT one 0.1-1 s); that time goes to build_ms."""
+    f.warm_up(len(inp.plan), inp.dt)
+    if hasattr(f.backend, "build_all"):
+        f.backend.build_all(len(inp.plan))
 
 
 def _timed(f, inputs, desc: str):
@@ -345,9 +356,8 @@ def run(args: argparse.Namespace) -> int:
             for b, budget in [(b, x) for b in backends for x in [base.time_budget_ms] + budgets]:
                 f = SafetyFilter(dataclasses.replace(base, backend=b, time_budget_ms=budget))
                 t = time.perf_counter()
-                f.filter(need if need is not None else scenes[0])  # builds the structures
-                if budget > 0:  # as `vad filter` warms up: under a budget every NLP structure exists first
-                    f.warm_up(len(scenes[0].plan), scenes[0].dt)
+                f.filter(need if need is not None else scenes[0])
+                _warm(f, scenes[0])
                 build = 1e3 * (time.perf_counter() - t)
                 res, cpu = _timed(f, scenes, f"{b} a{na} m{nm}")
                 s = _summary(res, base, cpu=cpu)
@@ -397,8 +407,7 @@ def run(args: argparse.Namespace) -> int:
         for b, budget in [(b, x) for b in backends for x in [base.time_budget_ms] + budgets]:
             f = SafetyFilter(dataclasses.replace(base, backend=b, time_budget_ms=budget))
             label = f"{b}@{budget:g}" if budget > 0 else b  # backend@budget [ms]
-            if budget > 0:
-                f.warm_up(len(real_inputs[0].plan), real_inputs[0].dt)
+            _warm(f, real_inputs[0])
             res, cpu = _timed(f, real_inputs, f"real ({label})")
             s = _summary(res, base, _l2(res, real_inputs), cpu)
             report["real"][label] = s
