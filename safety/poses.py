@@ -76,8 +76,11 @@ def substep_poses(plan: np.ndarray, yaw: np.ndarray, substeps: int) -> tuple[np.
 
     Returns positions (T, S, 2) [m], headings (T, S) [rad] (pose t's), times (T, S) [steps since t0].
     """
-    return _substep_kernel(np.ascontiguousarray(plan, np.float64).reshape(-1, 2),
-                           np.ascontiguousarray(yaw, np.float64).reshape(-1), int(substeps))
+    plan = np.ascontiguousarray(plan, np.float64).reshape(-1, 2)
+    yaw = np.ascontiguousarray(yaw, np.float64).reshape(-1)
+    if len(yaw) != len(plan):  # the compiled loop does not check its indices
+        raise ValueError(f"substep_poses: {len(yaw)} headings for {len(plan)} waypoints")
+    return _substep_kernel(plan, yaw, int(substeps))
 
 
 def box_corners(center: np.ndarray, yaw: np.ndarray, length: np.ndarray | float, width: np.ndarray | float

@@ -179,6 +179,8 @@ def test_substep_poses_equal_numpy():
                np.repeat(yaw[:, None], S, axis=1), np.arange(T)[:, None] + alpha[None, :])
         for a, b in zip(substep_poses(plan, yaw, S), ref, strict=True):
             assert a.shape == b.shape and a.tobytes() == b.tobytes()
+    with pytest.raises(ValueError, match="2 headings for 3 waypoints"):  # the compiled loop reads no further
+        substep_poses(np.zeros((3, 2)), np.zeros(2), 2)
 
 
 def test_drop_repeats_equal_numpy():
