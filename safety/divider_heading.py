@@ -32,11 +32,11 @@ def _wrap(x):  # pragma: no cover (compiled)
 
 
 @njit(cache=True)
-def _heading_kernel(a, b, first, s0, seg_length, length, last, offset, keys, lines, centers, yaws, hl, hw,
+def _heading_kernel(a, b, first, bounds, s0, seg_length, length, last, offset, keys, lines, centers, yaws, hl, hw,
                     radius, band, chord, max_error, bound, tol, confirm_min_below):  # pragma: no cover (compiled)
     # only pairs within radius + band count: farther segments are skipped (their pairs come back inf); the
     # margin of 1e-6 m keeps the skip test's rounding from dropping a segment just inside
-    dist, seg, par = box_polyline_kernel(a, b, first, lines, centers, yaws, hl, hw, radius + band + 1e-6)  # (L, P)
+    dist, seg, par = box_polyline_kernel(a, b, first, bounds, lines, centers, yaws, hl, hw, radius + band + 1e-6)  # (L, P)
     L, P = dist.shape
     n = 0
     for i in range(L):
@@ -93,7 +93,8 @@ def heading_pairs(poly: Polylines, lines: np.ndarray, centers: np.ndarray, yaws:
     the divider); and the per-pose minimum margin over the pairs within the radius (P,), inf where none.
     """
     last, offset, keys = poly._arc_keys
-    return _heading_kernel(poly.a, poly.b, poly.first, poly.s0, poly.seg_length, poly.length, last, offset, keys,
+    return _heading_kernel(poly.a, poly.b, poly.first, poly.bounds, poly.s0, poly.seg_length, poly.length, last,
+                           offset, keys,
                            np.asarray(lines, np.int64), np.ascontiguousarray(centers, np.float64),
                            np.ascontiguousarray(yaws, np.float64), float(half_length), float(half_width),
                            float(radius), float(band), float(chord), float(max_error),

@@ -161,10 +161,11 @@ def make_polylines(points: list[np.ndarray]) -> Polylines:
 
 
 @njit(cache=True)
-def box_polyline_kernel(a, b, first, lines, centers, yaws, hl, hw, cutoff):  # pragma: no cover (compiled)
-    """`cutoff` [m]: segments that cannot come closer than it are skipped, so a pair whose distance is below
-    it gets the same distance, segment and parameter as without one; any other pair a value at or above it
-    (inf where every segment was skipped). np.inf: every pair exact."""
+def box_polyline_kernel(a, b, first, bounds, lines, centers, yaws, hl, hw, cutoff):  # pragma: no cover (compiled)
+    """`cutoff` [m]: segments that cannot come closer than it are skipped (and whole polylines whose
+    bounding box `bounds` (L, 4) cannot), so a pair whose distance is below it gets the same distance,
+    segment and parameter as without one; any other pair a value at or above it (inf where every segment
+    was skipped). np.inf: every pair exact."""
     S, P = a.shape[0], centers.shape[0]
     L = lines.shape[0]
     dist = np.empty((L, P))
@@ -179,6 +180,11 @@ def box_polyline_kernel(a, b, first, lines, centers, yaws, hl, hw, cutoff):  # p
             li = lines[i]
             j1 = first[li + 1] if li + 1 < first.shape[0] else S
             best, bj, bt = np.inf, first[li], 0.0
+            if cutoff < np.inf:  # the centre's distance to the bounding box minus the half diagonal
+                gx = max(bounds[li, 0] - centers[p, 0], centers[p, 0] - bounds[li, 2], 0.0)
+                gy = max(bounds[li, 1] - centers[p, 1], centers[p, 1] - bounds[li, 3], 0.0)
+                if np.sqrt(gx * gx + gy * gy) - diag >= cutoff:
+                    j1 = first[li]  # no segment of it can come within the cutoff
             for j in range(first[li], j1):
                 dx, dy = a[j, 0] - centers[p, 0], a[j, 1] - centers[p, 1]
                 px, py = c * dx + s * dy, -s * dx + c * dy  # segment start in the box's own axes
@@ -239,7 +245,8 @@ def box_polyline_distance(poly: Polylines, centers: np.ndarray, yaws: np.ndarray
     L, P = len(lines), len(centers)
     if L == 0 or P == 0:
         return np.zeros((L, P)), np.zeros((L, P), int), np.zeros((L, P, 2)) if points else None
-    dist, seg, t = box_polyline_kernel(poly.a, poly.b, poly.first, lines, np.ascontiguousarray(centers, np.float64),
+    dist, seg, t = box_polyline_kernel(poly.a, poly.b, poly.first, poly.bounds, lines,
+                                        np.ascontiguousarray(centers, np.float64),
                                         np.ascontiguousarray(yaws, np.float64), float(half_length),
                                         float(half_width), np.inf)
     if not points:

@@ -224,8 +224,8 @@ def test_box_polyline_cutoff_keeps_every_pair_below_it():
         centers, yaws = rng.normal(0.0, 6.0, (P, 2)), rng.normal(size=P)
         idx = np.arange(len(poly), dtype=np.int64)
         cutoff = 2.0 + 2e-6
-        d0, s0, t0 = box_polyline_kernel(poly.a, poly.b, poly.first, idx, centers, yaws, 2.04, 0.925, np.inf)
-        d1, s1, t1 = box_polyline_kernel(poly.a, poly.b, poly.first, idx, centers, yaws, 2.04, 0.925, cutoff)
+        d0, s0, t0 = box_polyline_kernel(poly.a, poly.b, poly.first, poly.bounds, idx, centers, yaws, 2.04, 0.925, np.inf)
+        d1, s1, t1 = box_polyline_kernel(poly.a, poly.b, poly.first, poly.bounds, idx, centers, yaws, 2.04, 0.925, cutoff)
         m = d0 < cutoff
         assert np.array_equal(d0[m], d1[m]) and np.array_equal(s0[m], s1[m]) and np.array_equal(t0[m], t1[m])
         assert (d1[~m] >= cutoff).all()
