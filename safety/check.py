@@ -60,19 +60,17 @@ class Verification:
 
 def barrier_bound(h0: np.ndarray, times: np.ndarray, cfg) -> np.ndarray:
     """Lower bound on a clearance at `times` [steps] given its t0 value h0 (broadcast)."""
-    h0 = np.asarray(h0, np.float64)
-    if not cfg.t0_relaxation:
-        return np.zeros(np.broadcast_shapes(h0.shape, np.shape(times)))
-    return np.minimum(h0, 0.0) * (1.0 - cfg.barrier_rate) ** np.asarray(times)
+    times = np.asarray(times)
+    return _bound(np.asarray(h0, np.float64), times, _decay(times, cfg))
 
 
 def _decay(times: np.ndarray, cfg) -> np.ndarray | None:
-    """(1 - barrier_rate)^times, the factor of `barrier_bound` once per verification (None: no t0 rule)."""
+    """(1 - barrier_rate)^times, the factor of `barrier_bound`, once per verification (None: no t0 rule)."""
     return (1.0 - cfg.barrier_rate) ** times if cfg.t0_relaxation else None
 
 
 def _bound(h0: np.ndarray, times: np.ndarray, decay: np.ndarray | None) -> np.ndarray:
-    """`barrier_bound(h0, times, cfg)` with `decay` = `_decay(times, cfg)`: the same numbers."""
+    """`barrier_bound(h0, times, cfg)` from `decay` = `_decay(times, cfg)` (h0 broadcast against times)."""
     if decay is None:
         return np.zeros(np.broadcast_shapes(np.shape(h0), times.shape))
     return np.minimum(h0, 0.0) * decay
@@ -107,13 +105,13 @@ def _agents(inp, cfg, tracks: Tracks, fp: _Footprints, times, decay, failures, s
         h = np.maximum(np.abs(d[..., 0]) - cfg.agent_front_margin, np.abs(d[..., 1]) - cfg.agent_side_margin)
         d0 = tracks.centers[:, 0] - c0
         h0 = np.maximum(np.abs(d0[:, 0]) - cfg.agent_front_margin, np.abs(d0[:, 1]) - cfg.agent_side_margin)
-        bound = _bound(h0[:, None], tau[None], None if decay is None else decay[None])
+        bound = _bound(h0[:, None], tau, decay)
         margin = float(h.min())
     else:
         size = (ego.length + 2 * cfg.agent_front_margin, ego.width + 2 * cfg.agent_side_margin)
         h0 = _cached(inp, ("h0", key, size), lambda: min_clearance(
             c0, np.zeros(1), size, tracks.centers[:, :1], tracks.yaws[:, :1], tracks.sizes, np.inf, T0_CONFIRM)[0][:, 0])
-        bound = _bound(h0[:, None], tau[None], None if decay is None else decay[None])
+        bound = _bound(h0[:, None], tau, decay)
         h, margin = min_clearance(e_ctr, e_yaw, size, a_pos, a_yaw, tracks.sizes, bound - cfg.tolerance)
     short = h < bound - cfg.tolerance
     if short.any():
@@ -240,7 +238,7 @@ def _boundary(inp, cfg, fp: _Footprints, path, times, decay, failures, short_out
     crossed, undecided = path_crossings(poly, path, near)
     if undecided.any():
         crossed[undecided] = shapely.intersects(_map_lines(inp, BOUNDARY, cfg, near[undecided]), _line(path))
-    bound = _bound(h0[:, None], times[None], None if decay is None else decay[None])
+    bound = _bound(h0[:, None], times, decay)
     # shapely decides every value within the band of its bound, and the reported minimum
     confirm = np.abs(dist - (bound - cfg.tolerance)) <= MAP_CONFIRM_BAND
     confirm.flat[int(np.argmin(dist))] = True
