@@ -9,7 +9,7 @@ import pytest
 from safety import FilterConfig, SafetyFilter
 from safety.random_scene import random_scene
 from vad.cli import main
-from vad.commands.bench_filter import _warm
+from vad.commands.bench_filter import _targets, _warm
 
 REAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "nuscenes-mini-scenarionet"
 
@@ -67,3 +67,14 @@ def test_real_keyframes_load():
     inputs = _real_inputs(REAL)
     assert len(inputs) > 100
     assert all(validate_input(i) is None for i in inputs)
+
+
+def test_targets_compare_the_32_agent_cases_without_a_budget():
+    case = dict(agents=32, map=20, backend="qp", time_budget_ms=0.0, median_ms=0.8, p99_ms=7.5)
+    cases = [case, dict(case, map=100, median_ms=3.0, p99_ms=4.0), dict(case, time_budget_ms=5.0, median_ms=0.1),
+             dict(case, agents=8, median_ms=0.1), dict(case, backend="nlp", median_ms=15.0, p99_ms=99.0)]
+    got = {(t["backend"], t["map"], t["statistic"]): (t["met"], t["times_over"]) for t in _targets(cases)}
+    assert got == {("qp", 20, "median_ms"): (True, 0.8), ("qp", 100, "median_ms"): (False, 3.0),
+                   ("qp", 20, "p99_ms"): (False, 1.5), ("qp", 100, "p99_ms"): (True, 0.8),
+                   ("nlp", 20, "median_ms"): (True, 1.0)}
+    assert _targets([dict(case, agents=8)]) == []  # nothing measured with 32 agents: no verdict

@@ -10,7 +10,9 @@ feasibility rate (unchanged or solved), the share of returned and of raw plans w
 agent after t0 (`collision_rate`, `raw_collision_rate`), the solver iterations, and the ratio to a bare OSQP
 solve of the same size (the solver's own floor). Before a case is timed the filter warms up and builds every
 problem structure of the horizon (`_warm`), so the per-plan figures are the steady state; that time is
-reported apart (build_ms). A threshold sweep (agent and boundary margins scaled) shows the
+reported apart (build_ms). With 32 agents among the cases, the latency targets (QP median <= 1 ms and
+p99 <= 5 ms, NLP median <= 15 ms, without a time budget) are printed against what was measured, met or
+missed (bench.json "targets"). A threshold sweep (agent and boundary margins scaled) shows the
 safety-vs-deviation trade-off as a curve (printed, and a PNG): the mean L2 deviation against the share of
 plans that fail the paper's thresholds (with the t0 rule) and the real-footprint collision rate. With
 `--real`, the ten real nuScenes scenes of ../shared/data/nuscenes-mini-scenarionet (GT agents with their
@@ -33,6 +35,10 @@ from pathlib import Path
 
 REAL_DIR = Path(__file__).resolve().parents[3] / "shared" / "data" / "nuscenes-mini-scenarionet"
 SWEEP = (0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5)
+# the latency targets of the filter (docs/safety_filter.md): (backend, statistic, limit [ms]) with 32 agents,
+# no time budget, every map size; the paper's whole planning module took 3.4 ms
+TARGETS = (("qp", "median_ms", 1.0), ("qp", "p99_ms", 5.0), ("nlp", "median_ms", 15.0))
+TARGET_AGENTS = 32
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -141,6 +147,19 @@ def _summary(results, cfg, l2=None, cpu=None) -> dict:
     if l2 is not None:
         out["l2_to_expert_m"] = float(np.mean(l2))
         out["l2_to_expert_intervened_m"] = float(np.mean([d for d, r in zip(l2, results, strict=True) if r.intervened] or [0]))
+    return out
+
+
+def _targets(cases: list[dict]) -> list[dict]:
+    """The latency targets against the measured cases without a time budget (only those measured)."""
+    out = []
+    for backend, stat, limit in TARGETS:
+        for c in cases:
+            if c["backend"] == backend and c["agents"] == TARGET_AGENTS and not c["time_budget_ms"] > 0:
+                ms = c[stat]
+                out.append({"backend": backend, "agents": TARGET_AGENTS, "map": c["map"], "statistic": stat,
+                            "limit_ms": limit, "measured_ms": ms, "met": bool(ms <= limit),
+                            "times_over": ms / limit})
     return out
 
 
@@ -373,6 +392,13 @@ def run(args: argparse.Namespace) -> int:
                       f"{100 * s['collision_rate']:3.0f}/{100 * s['raw_collision_rate']:<3.0f} "
                       f"{s['iterations_median']:5.0f} {bare:7.3f} "
                       f"{s['ratio_to_bare_osqp']:6.1f}  {st}", flush=True)
+    report["targets"] = _targets(report["cases"])
+    if report["targets"]:
+        print(f"\nlatency targets ({TARGET_AGENTS} agents, no time budget):")
+        for t in report["targets"]:
+            verdict = "met" if t["met"] else f"missed, {t['times_over']:.1f}x"
+            print(f"  {t['backend']} {t['statistic'][:-3]} with {t['map']} map elements: {t['measured_ms']:.2f} ms "
+                  f"(target <= {t['limit_ms']:g} ms: {verdict})")
     if budgets:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
