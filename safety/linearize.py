@@ -25,7 +25,9 @@ from safety.linearize_kernels import (
     agent_separation,
     agent_slots,
     boundary_slots,
+    divider_slots,
     nearest_per_polyline,
+    solver_poses,
 )
 from safety.poses import STATIONARY
 from safety.prepare import Prepared
@@ -122,13 +124,42 @@ def iterate_headings(plan: np.ndarray) -> np.ndarray:
     return _unit_headings(np.ascontiguousarray(plan, np.float64).reshape(-1, 2), STATIONARY)
 
 
-def _poses(plan: np.ndarray, u: np.ndarray, S: int, r: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    prev = np.vstack([np.zeros((1, 2)), plan[:-1]])
-    alpha = fractions(S)
-    pos = prev[:, None] + alpha[None, :, None] * (plan - prev)[:, None]  # (T, S+1, 2)
-    yaw = np.repeat(np.arctan2(u[:, 1], u[:, 0])[:, None], len(alpha), 1)
-    ctr = pos + r * u[:, None, :]
-    return pos, ctr, yaw
+@lru_cache(maxsize=64)
+def _round_steps(horizon: int, substeps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(S+1,) pose fractions, (T, S+1) solver pose times [steps since t0] and which of them are after t0
+    (read-only, once per layout)."""
+    alpha = fractions(substeps)
+    times = np.arange(horizon)[:, None] + alpha[None]
+    out = alpha, times, times > 0  # the t0 pose itself is not constrained
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
+def _agent_poses(prep: Prepared, alpha: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The kept tracks at the solver poses: centres (A, P, 2) (linear between steps), yaws (A, P) (the
+    step's), half lengths and widths (A,); plan-independent, once per scene."""
+    key = ("agent_poses", len(alpha))
+    if key not in prep.cache:
+        tr = prep.tracks
+        prev, nxt = tr.centers[:, :-1], tr.centers[:, 1:]
+        ac = prev[:, :, None] + alpha[None, None, :, None] * (nxt - prev)[:, :, None]  # (A, T, S, 2)
+        ay = np.repeat(tr.yaws[:, 1:, None], len(alpha), 2)
+        n_a, P = len(tr), ac.shape[1] * ac.shape[2]
+        prep.cache[key] = (ac.reshape(n_a, P, 2), ay.reshape(n_a, P), 0.5 * tr.sizes[:, 0], 0.5 * tr.sizes[:, 1])
+    return prep.cache[key]
+
+
+def _direction_allowed(prep: Prepared, T: int, cfg) -> tuple[np.ndarray, np.ndarray]:
+    """Per interval (T,) whether the allowed heading error (the threshold less the t0 barrier bound and the
+    buffer) leaves a cone, and the tangent of that error; plan-independent, once per scene."""
+    key = ("direction_allowed", T)
+    if key not in prep.cache:
+        bound = barrier_bound(prep.h0_direction if np.isfinite(prep.h0_direction) else 0.0,
+                              np.arange(1, T + 1), cfg)
+        allowed = cfg.max_heading_error - np.broadcast_to(bound, (T,)) - cfg.solver_buffer
+        prep.cache[key] = (allowed < np.pi / 2 - 1e-3, np.tan(np.maximum(allowed, 0.0)))
+    return prep.cache[key]
 
 
 def _starts(prep: Prepared, name: str, mp) -> np.ndarray:
@@ -154,34 +185,32 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
     ego = inp.ego
     T, S = layout.horizon, layout.poses
     u = iterate_headings(plan)
-    pos, ctr, yaw = _poses(plan, u, layout.substeps, ego.rear_axle_to_center)
-    times = np.arange(T)[:, None] + fractions(layout.substeps)[None]  # (T, S+1) steps since t0
-    later = times > 0  # the t0 pose itself is not constrained
+    alpha, times, later = _round_steps(T, layout.substeps)
+    pos, ctr, yaw = solver_poses(np.ascontiguousarray(plan, np.float64).reshape(-1, 2), u, alpha,
+                                 float(ego.rear_axle_to_center))  # (T, S+1, ...)
     hl, hw = ego.length / 2, ego.width / 2
     buf = cfg.solver_buffer
+    P = T * S
+
+    # the rows of every separation slot, agents first: the slots' arrays below are views into them
+    Ca, Cb = layout.agent_slots, layout.boundary_slots
+    sep_a = np.zeros(((Ca + Cb) * P, 2))
+    sep_o = np.zeros((Ca + Cb) * P)
+    sep_hl = np.full((Ca + Cb) * P, hl)
+    sep_hw = np.full((Ca + Cb) * P, hw)
+    sep_rot = np.ones((Ca + Cb) * P, bool)
+    sep_on = np.zeros((Ca + Cb) * P, bool)
+    na = Ca * P
 
     # --- agents: per slot the track, per row the tighter of the inflated (barrier) and the real box ---
-    Ca = layout.agent_slots
-    a_a = np.zeros((Ca, T, S, 2))
-    a_o = np.zeros((Ca, T, S))
-    a_hl = np.full((Ca, T, S), hl)
-    a_hw = np.full((Ca, T, S), hw)
-    a_rot = np.ones((Ca, T, S), bool)
-    a_on = np.zeros((Ca, T, S), bool)
     tr = prep.tracks
     if cfg.agents and len(tr):
-        prev, nxt = tr.centers[:, :-1], tr.centers[:, 1:]
-        alpha = fractions(layout.substeps)
-        ac = prev[:, :, None] + alpha[None, None, :, None] * (nxt - prev)[:, :, None]  # (A, T, S, 2)
-        ay = np.repeat(tr.yaws[:, 1:, None], len(alpha), 2)
         centre = cfg.agent_rule == "centre"
         if centre:
             ihl, ihw, irot = cfg.agent_front_margin, cfg.agent_side_margin, False
         else:
             ihl, ihw, irot = hl + cfg.agent_front_margin, hw + cfg.agent_side_margin, True
-        n_a, P = len(tr), T * S
-        flat_c, flat_y = ac.reshape(n_a, P, 2), ay.reshape(n_a, P)
-        half_l, half_w = 0.5 * tr.sizes[:, 0], 0.5 * tr.sizes[:, 1]
+        flat_c, flat_y, half_l, half_w = _agent_poses(prep, alpha)
         key = ("t0_axes", layout.substeps, cfg.agent_rule, cfg.agent_front_margin, cfg.agent_side_margin)
         if key not in prep.cache:  # the axes separating the ego standing at t0: the same for every iterate
             c0 = np.tile(np.array([ego.rear_axle_to_center, 0.0]), (P, 1))
@@ -190,27 +219,23 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
             prep.cache[key] = (r_ax0, i_ax0)
         real_ax0, infl_ax0 = prep.cache[key]
         real, real_ax, infl, infl_ax = agent_separation(
-            np.ascontiguousarray(ctr.reshape(P, 2)), np.ascontiguousarray(yaw.reshape(P)), flat_c, flat_y, half_l,
-            half_w, hl, hw, ihl, ihw, centre, real_ax0, infl_ax0, True)
+            ctr.reshape(P, 2), yaw.reshape(P), flat_c, flat_y, half_l, half_w, hl, hw, ihl, ihw, centre, real_ax0,
+            infl_ax0, True)
         # per row the tighter of the real and the inflated requirement; the agents with the least slack first
         bound = _cached_bound(prep, ("agent_bound", layout.substeps), prep.h0_inflated[:, None], times.reshape(1, P),
                               cfg)  # (A, P)
         use_real, worst = agent_choice(real, infl, bound, buf)
         order = np.argsort(worst)[:Ca]
         agent_slots(order, use_real, real_ax, infl_ax, bound, flat_c, flat_y, half_l, half_w, buf, hl, hw, ihl, ihw,
-                    irot, centre, later.reshape(P),
-                    a_a.reshape(Ca, P, 2), a_o.reshape(Ca, P), a_hl.reshape(Ca, P), a_hw.reshape(Ca, P),
-                    a_rot.reshape(Ca, P), a_on.reshape(Ca, P))
+                    irot, centre, later.reshape(P), sep_a[:na].reshape(Ca, P, 2), sep_o[:na].reshape(Ca, P),
+                    sep_hl[:na].reshape(Ca, P), sep_hw[:na].reshape(Ca, P), sep_rot[:na].reshape(Ca, P),
+                    sep_on[:na].reshape(Ca, P))
 
     # --- boundaries: per pose the nearest polylines' nearest points ---
-    Cb = layout.boundary_slots
-    b_a = np.zeros((Cb, T, S, 2))
-    b_o = np.zeros((Cb, T, S))
-    b_on = np.zeros((Cb, T, S), bool)
     mp = prep.boundaries
     if cfg.boundary and mp.count:
         # nearest point of each polyline per pose (T S, E)
-        per, best = nearest_per_polyline(ctr.reshape(T * S, 1, 2), yaw.reshape(T * S, 1), hl, hw, mp.points,
+        per, best = nearest_per_polyline(ctr.reshape(P, 1, 2), yaw.reshape(P, 1), hl, hw, mp.points,
                                          _starts(prep, "boundaries", mp))
         bound = _cached_bound(prep, ("boundary_bound", layout.substeps), mp.h0[None, :], times.reshape(-1, 1),
                               cfg)  # (T S, E)
@@ -220,8 +245,8 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
         # the local half-plane of the polyline, on the side the ego started from: a plan that has already
         # crossed is pulled back rather than pushed on (the point's own gradient would point away)
         boundary_slots(rank, best, bound, mp.points, mp.normals, cfg.boundary_margin, buf,
-                       b_a.reshape(Cb, T * S, 2), b_o.reshape(Cb, T * S))
-        b_on[:rank.shape[1]] = later[None]
+                       sep_a[na:].reshape(Cb, P, 2), sep_o[na:].reshape(Cb, P))
+        sep_on[na:na + rank.shape[1] * P] = np.tile(later.reshape(P), rank.shape[1])
 
     # --- direction: dividers near the poses of each interval ---
     Cd = layout.divider_slots
@@ -230,23 +255,12 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
     dir_on = np.zeros((Cd, T), bool)
     dv = prep.dividers
     if cfg.direction and dv.count:
-        bound = barrier_bound(prep.h0_direction if np.isfinite(prep.h0_direction) else 0.0,
-                              np.arange(1, T + 1), cfg)
-        allowed = cfg.max_heading_error - np.broadcast_to(bound, (T,)) - buf
+        allowed_ok, allowed_tan = _direction_allowed(prep, T, cfg)
         # per interval (its sub-steps together) and divider: the nearest point (T, E)
         per_all, arg_all = nearest_per_polyline(ctr, yaw, hl, hw, dv.points, _starts(prep, "dividers", dv))
         cand = np.argsort(per_all, axis=1)[:, :Cd]  # (T, k) the nearest dividers of each interval
-        k = cand.shape[1]
-        on = ((np.take_along_axis(per_all, cand, 1) <= cfg.divider_radius + 0.5)
-              & (allowed < np.pi / 2 - 1e-3)[:, None])  # (T, k)
-        tan = dv.tangents[np.take_along_axis(arg_all, cand, 1)]  # (T, k, 2)
-        tan = np.where(((tan * u[:, None]).sum(-1) < 0)[..., None], -tan, tan)  # along the iterate's heading
-        dir_d[:k] = np.where(on[..., None], tan, 0.0).transpose(1, 0, 2)
-        dir_tan[:k] = np.where(on, np.tan(np.maximum(allowed, 0.0))[:, None], 0.0).T
-        dir_on[:k] = on.T
+        divider_slots(per_all, arg_all, cand, dv.tangents, u, cfg.divider_radius + 0.5, allowed_ok, allowed_tan,
+                      dir_d, dir_tan, dir_on)
 
-    cat = lambda x, y: np.concatenate([x.reshape(-1, *x.shape[3:]), y.reshape(-1, *y.shape[3:])])  # noqa: E731
-    return Rows(sep_a=cat(a_a, b_a), sep_o=cat(a_o, b_o), sep_hl=cat(a_hl, np.full((Cb, T, S), hl)),
-                sep_hw=cat(a_hw, np.full((Cb, T, S), hw)), sep_rot=cat(a_rot, np.ones((Cb, T, S), bool)),
-                sep_on=cat(a_on, b_on), dir_d=dir_d.reshape(-1, 2), dir_tan=dir_tan.reshape(-1),
-                dir_on=dir_on.reshape(-1), heading=u)
+    return Rows(sep_a=sep_a, sep_o=sep_o, sep_hl=sep_hl, sep_hw=sep_hw, sep_rot=sep_rot, sep_on=sep_on,
+                dir_d=dir_d.reshape(-1, 2), dir_tan=dir_tan.reshape(-1), dir_on=dir_on.reshape(-1), heading=u)

@@ -11,7 +11,9 @@ round's cost, so the inner parts are loops here, with the same arithmetic as the
 - `nearest_per_polyline` / `boundary_slots`: per pose group and polyline, the smallest ego-box-to-point
   distance and the first point reaching it; the boundary slots of the nearest polylines;
 - `separation_matrix` / `direction_matrix`: the QP's dense rows over the positions z from the linearised
-  separation rows and direction cones (safety.qp_backend.constraint_rows).
+  separation rows and direction cones (safety.qp_backend.constraint_rows);
+- `solver_poses` / `divider_slots`: an iterate's solver poses, and the direction slots of each interval's
+  nearest dividers (the ordering itself stays numpy's argsort).
 Callers own the shapes; nothing here allocates beyond its outputs.
 """
 
@@ -251,3 +253,49 @@ def boundary_slots(rank, best, bound, points, normals, margin, buf, b_a, b_o):  
             gx, gy = normals[n, 0], normals[n, 1]
             b_a[j, g, 0], b_a[j, g, 1] = gx, gy
             b_o[j, g] = gx * points[n, 0] + gy * points[n, 1] + (margin + bound[g, e] + buf)
+
+
+@njit(cache=True)
+def solver_poses(plan, u, alpha, r):  # pragma: no cover
+    """The solver poses of an iterate: per interval t and fraction alpha (S+1,), the rear axle
+    (1 - alpha) p_{t-1} + alpha p_t (as p_{t-1} + alpha (p_t - p_{t-1}), the origin before the first), the
+    box centre r ahead of it along the pose's unit heading u (T, 2), and the heading angle. Returns pos
+    (T, S+1, 2), ctr (T, S+1, 2), yaw (T, S+1)."""
+    T, S = plan.shape[0], alpha.shape[0]
+    pos = np.empty((T, S, 2))
+    ctr = np.empty((T, S, 2))
+    yaw = np.empty((T, S))
+    px, py = 0.0, 0.0
+    for t in range(T):
+        dx, dy = plan[t, 0] - px, plan[t, 1] - py
+        ang = np.arctan2(u[t, 1], u[t, 0])
+        rx, ry = r * u[t, 0], r * u[t, 1]
+        for s in range(S):
+            x, y = px + alpha[s] * dx, py + alpha[s] * dy
+            pos[t, s, 0], pos[t, s, 1] = x, y
+            ctr[t, s, 0], ctr[t, s, 1] = x + rx, y + ry
+            yaw[t, s] = ang
+        px, py = plan[t, 0], plan[t, 1]
+    return pos, ctr, yaw
+
+
+@njit(cache=True)
+def divider_slots(per, arg, cand, tangents, u, reach, allowed_ok, allowed_tan, dir_d, dir_tan,
+                  dir_on):  # pragma: no cover
+    """Fill the divider slots (dir_d (Cd, T, 2), dir_tan (Cd, T), dir_on (Cd, T), in place) of the T
+    intervals from each one's nearest dividers `cand` (T, k): on where the divider's nearest point is
+    within `reach` (per (T, E), its point `arg`) and the interval's allowed error leaves a cone
+    (`allowed_ok` (T,)); the divider's tangent at that point, turned along the iterate's heading u (T, 2),
+    and the tangent of the allowed error `allowed_tan` (T,)."""
+    T, k = cand.shape
+    for t in range(T):
+        for j in range(k):
+            e = cand[t, j]
+            on = per[t, e] <= reach and allowed_ok[t]
+            n = arg[t, e]
+            tx, ty = tangents[n, 0], tangents[n, 1]
+            if tx * u[t, 0] + ty * u[t, 1] < 0:
+                tx, ty = -tx, -ty
+            dir_d[j, t, 0], dir_d[j, t, 1] = (tx, ty) if on else (0.0, 0.0)
+            dir_tan[j, t] = allowed_tan[t] if on else 0.0
+            dir_on[j, t] = on

@@ -1,8 +1,9 @@
-"""The compiled loops of the linearisation equal the numpy separation geometry they replace."""
+"""The compiled loops of the linearisation equal the numpy separation geometry and bookkeeping they replace."""
 
 import numpy as np
 
-from safety.linearize_kernels import agent_separation, nearest_per_polyline
+from safety.linearize import fractions, iterate_headings
+from safety.linearize_kernels import agent_separation, divider_slots, nearest_per_polyline, solver_poses
 from safety.separation import box_separation, point_separation
 
 
@@ -187,3 +188,47 @@ def test_agent_rows_keep_the_tighter_requirement_and_the_closest_agents():
             assert np.array_equal(a_a[k, p], ax)
             assert np.isclose(a_o[k, p], ax @ ctr[i, p] + support + (buf if ur else bound[i, p] + buf))
             assert a_hl[k, p] == (2.0 if ur else 5.0)
+
+
+def test_solver_poses_equal_numpy():
+    """The iterate's solver poses: the numpy arithmetic they replaced, bit for bit."""
+    rng = np.random.default_rng(21)
+    for _ in range(200):
+        T, S = int(rng.integers(1, 30)), int(rng.integers(1, 5))
+        plan = np.cumsum(rng.normal(0.0, 3.0, (T, 2)), 0) * 10.0 ** rng.uniform(-3, 2)
+        u = iterate_headings(plan)
+        r = float(rng.uniform(0.0, 2.0))
+        prev = np.vstack([np.zeros((1, 2)), plan[:-1]])
+        alpha = fractions(S)
+        pos = prev[:, None] + alpha[None, :, None] * (plan - prev)[:, None]
+        ref = (pos, pos + r * u[:, None, :], np.repeat(np.arctan2(u[:, 1], u[:, 0])[:, None], len(alpha), 1))
+        for got, want in zip(solver_poses(plan, u, alpha, r), ref, strict=True):
+            assert got.shape == want.shape and got.tobytes() == want.tobytes()
+
+
+def test_divider_slots_equal_numpy():
+    """The direction slots of each interval's nearest dividers: the numpy they replaced, bit for bit."""
+    rng = np.random.default_rng(22)
+    for _ in range(200):
+        T, E, N, Cd = int(rng.integers(1, 12)), int(rng.integers(1, 6)), 40, int(rng.integers(1, 4))
+        per = np.where(rng.random((T, E)) < 0.2, np.inf, rng.uniform(0.0, 4.0, (T, E)))
+        arg = rng.integers(0, N, (T, E))
+        ang = rng.uniform(-np.pi, np.pi, N)
+        tangents = np.stack([np.cos(ang), np.sin(ang)], 1)
+        h = rng.uniform(-np.pi, np.pi, T)
+        u = np.stack([np.cos(h), np.sin(h)], 1)
+        allowed = rng.uniform(-0.2, np.pi / 2 + 0.2, T)
+        cand = np.argsort(per, axis=1)[:, :Cd]
+        k = cand.shape[1]
+        on = (np.take_along_axis(per, cand, 1) <= 2.5) & (allowed < np.pi / 2 - 1e-3)[:, None]
+        tan = tangents[np.take_along_axis(arg, cand, 1)]
+        tan = np.where(((tan * u[:, None]).sum(-1) < 0)[..., None], -tan, tan)
+        want = [np.zeros((Cd, T, 2)), np.zeros((Cd, T)), np.zeros((Cd, T), bool)]
+        want[0][:k] = np.where(on[..., None], tan, 0.0).transpose(1, 0, 2)
+        want[1][:k] = np.where(on, np.tan(np.maximum(allowed, 0.0))[:, None], 0.0).T
+        want[2][:k] = on.T
+        got = [np.zeros((Cd, T, 2)), np.zeros((Cd, T)), np.zeros((Cd, T), bool)]
+        divider_slots(per, arg, cand, tangents, u, 2.5, allowed < np.pi / 2 - 1e-3, np.tan(np.maximum(allowed, 0.0)),
+                      *got)
+        for g, w in zip(got, want, strict=True):
+            assert g.tobytes() == w.tobytes()
