@@ -23,7 +23,7 @@ import numpy as np
 import shapely
 
 from safety import geos
-from safety.collision import CONFIRM_BAND, min_clearance, trajectory_collisions
+from safety.collision import CONFIRM_BAND, min_clearance, min_clearances, trajectory_collisions
 from safety.divider_heading import heading_pairs
 from safety.input import BOUNDARY, DIVIDER, FilterInput
 from safety.kinematics import kinematic_violations
@@ -92,27 +92,27 @@ def _agents(inp, cfg, tracks: Tracks, fp: _Footprints, times, decay, failures, s
     a_pos, a_yaw = a_pos.reshape(A, P, 2), a_yaw.reshape(A, P)
     tau = times.reshape(P)
     c0 = _t0_footprint(inp).centers  # the footprint centre at t0 (rear axle at the origin, heading 0)
-    # real footprint: never touches after t0
-    real = (ego.length, ego.width)
-    coll0 = _cached(inp, ("coll0", key), lambda: min_clearance(
-        c0, np.zeros(1), real, tracks.centers[:, :1], tracks.yaws[:, :1], tracks.sizes, 0.0, T0_CONFIRM)[1])
-    vals, coll = min_clearance(e_ctr, e_yaw, real, a_pos, a_yaw, tracks.sizes, -cfg.tolerance)  # the decision
-    if coll < -cfg.tolerance:
-        failures.append(f"collision: real footprint overlaps an agent by {-coll:.3f} m")
-        short_out.append(10.0 * -coll)
+    real = (ego.length, ego.width)  # real footprint: never touches after t0
+    t0_agents = (tracks.centers[:, :1], tracks.yaws[:, :1], tracks.sizes)
     if cfg.agent_rule == "centre":
+        coll0 = _cached(inp, ("coll0", key), lambda: min_clearance(
+            c0, np.zeros(1), real, *t0_agents, 0.0, T0_CONFIRM)[1])
+        vals, coll = min_clearance(e_ctr, e_yaw, real, a_pos, a_yaw, tracks.sizes, -cfg.tolerance)  # the decision
         d = a_pos - e_ctr[None]  # fixed ego t0 axes
         h = np.maximum(np.abs(d[..., 0]) - cfg.agent_front_margin, np.abs(d[..., 1]) - cfg.agent_side_margin)
         d0 = tracks.centers[:, 0] - c0
         h0 = np.maximum(np.abs(d0[:, 0]) - cfg.agent_front_margin, np.abs(d0[:, 1]) - cfg.agent_side_margin)
         bound = _bound(h0[:, None], tau, decay)
         margin = float(h.min())
-    else:
+    else:  # the real and the inflated footprint in one pass over the pairs, at t0 and along the plan
         size = (ego.length + 2 * cfg.agent_front_margin, ego.width + 2 * cfg.agent_side_margin)
-        h0 = _cached(inp, ("h0", key, size), lambda: min_clearance(
-            c0, np.zeros(1), size, tracks.centers[:, :1], tracks.yaws[:, :1], tracks.sizes, np.inf, T0_CONFIRM)[0][:, 0])
+        coll0, h0 = _cached(inp, ("t0_agents", key, size), lambda: _t0_agents(c0, real, size, t0_agents))
         bound = _bound(h0[:, None], tau, decay)
-        h, margin = min_clearance(e_ctr, e_yaw, size, a_pos, a_yaw, tracks.sizes, bound - cfg.tolerance)
+        (vals, coll), (h, margin) = min_clearances(e_ctr, e_yaw, (real, size), a_pos, a_yaw, tracks.sizes,
+                                                   (-cfg.tolerance, bound - cfg.tolerance), (np.inf, np.inf))
+    if coll < -cfg.tolerance:
+        failures.append(f"collision: real footprint overlaps an agent by {-coll:.3f} m")
+        short_out.append(10.0 * -coll)
     short = h < bound - cfg.tolerance
     if short.any():
         a, p = np.unravel_index(int(np.argmax(bound - h)), h.shape)
@@ -120,6 +120,14 @@ def _agents(inp, cfg, tracks: Tracks, fp: _Footprints, times, decay, failures, s
         failures.append(f"agent: clearance {h[a, p]:.3f} m < bound {bound[a, p]:.3f} m "
                         f"(agent {int(tracks.agent[a])}, t={tau[p]:.2f} steps)")
     return margin, float(h0.min()), coll, coll0
+
+
+def _t0_agents(c0, real, size, t0_agents) -> tuple[float, np.ndarray]:
+    """At t0: the real footprint's smallest clearance to the agents and the inflated footprint's clearance
+    to each (A,), the reference library's wherever at or below the t0 band (see T0_CONFIRM)."""
+    (_, coll0), (h0, _) = min_clearances(c0, np.zeros(1), (real, size), *t0_agents, (0.0, np.inf),
+                                         (T0_CONFIRM, T0_CONFIRM))
+    return coll0, h0[:, 0]
 
 
 class _Footprints:

@@ -15,7 +15,7 @@ import math
 import fcl
 import numpy as np
 
-from safety.box_distance import box_signed_distance
+from safety.box_distance import box_signed_distances
 from safety.input import EGO_LENGTH, EGO_REAR_AXLE_TO_CENTER, EGO_WIDTH
 from safety.poses import headings
 
@@ -69,30 +69,51 @@ def pair_clearance(ego_centers: np.ndarray, ego_yaws: np.ndarray, ego_size: tupl
     CONFIRM_BAND of `threshold` (broadcast to (A, P)), where the decision hangs on the value. Returns
     values (A, P) [m].
     """
+    return pair_clearances(ego_centers, ego_yaws, (ego_size,), agent_centers, agent_yaws, agent_sizes,
+                           (threshold,))[0]
+
+
+def pair_clearances(ego_centers, ego_yaws, ego_sizes, agent_centers, agent_yaws, agent_sizes,
+                    thresholds) -> list[np.ndarray]:
+    """`pair_clearance` for K ego sizes and their thresholds at once (one compiled pass over the pairs):
+    a list of K values (A, P), each the same as its own call."""
     agent_centers = np.asarray(agent_centers, np.float64)
     A, P = agent_centers.shape[:2]
     if A == 0 or P == 0:
-        return np.zeros((A, P))
+        return [np.zeros((A, P)) for _ in ego_sizes]
     ego_centers = np.asarray(ego_centers, np.float64)
-    values = box_signed_distance(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes)
-    close = np.abs(values - threshold) <= CONFIRM_BAND  # finite values: an infinite threshold decides nothing
-    if close.any():
-        _fcl_pairs(zip(*np.nonzero(close), strict=True), ego_centers, ego_yaws, ego_size, agent_centers,
-                   agent_yaws, agent_sizes, values)
-    return values
+    out = list(box_signed_distances(ego_centers, ego_yaws, ego_sizes, agent_centers, agent_yaws, agent_sizes))
+    for values, size, threshold in zip(out, ego_sizes, thresholds, strict=True):
+        close = np.abs(values - threshold) <= CONFIRM_BAND  # finite values: an infinite threshold decides nothing
+        if close.any():
+            _fcl_pairs(zip(*np.nonzero(close), strict=True), ego_centers, ego_yaws, size, agent_centers,
+                       agent_yaws, agent_sizes, values)
+    return out
 
 
 def min_clearance(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes,
                   bound: np.ndarray | float, confirm_min_below: float = np.inf) -> tuple[np.ndarray, float]:
     """Values (A, P), fcl's near `bound`, plus the overall minimum: fcl's wherever it is at or below
     `confirm_min_below` (default always; above it, the exact rectangle distance, equal to fcl's to 1e-9 m)."""
-    values = pair_clearance(ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes, bound)
-    if values.size == 0:
-        return values, np.inf
-    a, p = np.unravel_index(int(np.argmin(values)), values.shape)
-    if values[a, p] <= confirm_min_below:
-        _fcl_pairs([(a, p)], ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes, values)
-    return values, float(values.min())
+    return min_clearances(ego_centers, ego_yaws, (ego_size,), agent_centers, agent_yaws, agent_sizes, (bound,),
+                          (confirm_min_below,))[0]
+
+
+def min_clearances(ego_centers, ego_yaws, ego_sizes, agent_centers, agent_yaws, agent_sizes, bounds,
+                   confirm_min_below) -> list[tuple[np.ndarray, float]]:
+    """`min_clearance` for K ego sizes, their bounds and confirmation limits at once (one compiled pass):
+    a list of K (values, minimum), each the same as its own call."""
+    out = []
+    values_k = pair_clearances(ego_centers, ego_yaws, ego_sizes, agent_centers, agent_yaws, agent_sizes, bounds)
+    for values, size, below in zip(values_k, ego_sizes, confirm_min_below, strict=True):
+        if values.size == 0:
+            out.append((values, np.inf))
+            continue
+        a, p = np.unravel_index(int(np.argmin(values)), values.shape)
+        if values[a, p] <= below:
+            _fcl_pairs([(a, p)], ego_centers, ego_yaws, size, agent_centers, agent_yaws, agent_sizes, values)
+        out.append((values, float(values.min())))
+    return out
 
 
 def trajectory_collisions(trajectory: np.ndarray, agent_centers: np.ndarray, agent_yaws: np.ndarray,

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from safety.box_distance import box_signed_distance
-from safety.collision import _fcl_pairs, min_clearance, pair_clearance
+from safety.box_distance import box_signed_distance, box_signed_distances
+from safety.collision import _fcl_pairs, min_clearance, min_clearances, pair_clearance
 from safety.row_packing import binding_rows, pack, row_capacity
 
 
@@ -105,3 +105,25 @@ def test_fcl_confirms_only_within_a_band_far_wider_than_its_disagreement():
         if case == 0:
             assert (ref < -1.0).any()  # deep overlaps, some boxes inside others
     assert worst <= 1e-3 * CONFIRM_BAND
+
+
+def test_clearances_for_several_ego_sizes_are_each_sizes_own():
+    """One compiled pass for the real and the inflated footprint gives each size's own numbers, bit for
+    bit, the fcl confirmations (near each bound, and the minimum) included."""
+    rng = np.random.default_rng(4)
+    P, A = 24, 10
+    ec = rng.uniform(-8, 8, (P, 2))
+    ey = rng.uniform(-np.pi, np.pi, P)
+    ac = rng.uniform(-8, 8, (A, P, 2))
+    ay = rng.uniform(-np.pi, np.pi, (A, P))
+    sz = rng.uniform(0.5, 6.0, (A, 2))
+    sizes = ((4.084, 1.85), (10.084, 4.85))
+    one = [box_signed_distance(ec, ey, s, ac, ay, sz) for s in sizes]
+    both = box_signed_distances(ec, ey, sizes, ac, ay, sz)
+    assert both.shape == (2, A, P) and all(b.tobytes() == o.tobytes() for b, o in zip(both, one, strict=True))
+    bounds = (one[0][3, 5], np.where(rng.random((A, P)) < 0.5, one[1], 0.3))  # some pairs exactly at their bound
+    for below in ((np.inf, np.inf), (-np.inf, 1e-6)):
+        got = min_clearances(ec, ey, sizes, ac, ay, sz, bounds, below)
+        for (v, m), s, b, lim in zip(got, sizes, bounds, below, strict=True):
+            v1, m1 = min_clearance(ec, ey, s, ac, ay, sz, b, lim)
+            assert v.tobytes() == v1.tobytes() and m == m1
