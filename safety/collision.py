@@ -37,7 +37,14 @@ def _place(obj: fcl.CollisionObject, yaw: float, x: float, y: float) -> None:
     obj.setTranslation(np.array([float(x), float(y), 0.0]))
 
 
-def _signed_distance(a: fcl.CollisionObject, b: fcl.CollisionObject) -> float:
+def _signed_distance(a: fcl.CollisionObject, b: fcl.CollisionObject, hint: float = 0.0) -> float:
+    """fcl's signed distance of two boxes (negative: minus the penetration depth). `hint`: the compiled
+    value; where it puts the boxes apart by more than CONFIRM_BAND, fcl's distance alone answers (the
+    collision test first would say free: the two agree to 1e-14 m), unless fcl finds them closer than that."""
+    if hint > CONFIRM_BAND:
+        d = float(fcl.distance(a, b, _DISTANCE, fcl.DistanceResult()))
+        if d > CONFIRM_BAND:
+            return d
     res = fcl.CollisionResult()
     if fcl.collide(a, b, _COLLIDE, res):
         return -max((c.penetration_depth for c in res.contacts), default=0.0)
@@ -46,7 +53,8 @@ def _signed_distance(a: fcl.CollisionObject, b: fcl.CollisionObject) -> float:
 
 
 def _fcl_pairs(pairs, ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws, agent_sizes, values) -> None:
-    """fcl's signed distance for the (agent, pose) `pairs`, written into `values` (A, P)."""
+    """fcl's signed distance for the (agent, pose) `pairs`, written into `values` (A, P) (read first: the
+    compiled values there choose fcl's first call, see `_signed_distance`)."""
     ego = fcl.CollisionObject(fcl.Box(float(ego_size[0]), float(ego_size[1]), Z_EXTENT))
     boxes: dict[int, fcl.CollisionObject] = {}
     for a, p in pairs:
@@ -55,7 +63,7 @@ def _fcl_pairs(pairs, ego_centers, ego_yaws, ego_size, agent_centers, agent_yaws
             ag = boxes[a] = fcl.CollisionObject(fcl.Box(float(agent_sizes[a, 0]), float(agent_sizes[a, 1]), Z_EXTENT))
         _place(ego, ego_yaws[p], ego_centers[p, 0], ego_centers[p, 1])
         _place(ag, agent_yaws[a, p], agent_centers[a, p, 0], agent_centers[a, p, 1])
-        values[a, p] = _signed_distance(ego, ag)
+        values[a, p] = _signed_distance(ego, ag, values[a, p])  # the compiled value as the hint
 
 
 def pair_clearance(ego_centers: np.ndarray, ego_yaws: np.ndarray, ego_size: tuple[float, float],

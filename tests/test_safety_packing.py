@@ -1,5 +1,6 @@
 """Row packing for OSQP and the verifier's separating-axis broad phase: exact, never optimistic."""
 
+import fcl
 import numpy as np
 import pytest
 
@@ -127,3 +128,21 @@ def test_clearances_for_several_ego_sizes_are_each_sizes_own():
         for (v, m), s, b, lim in zip(got, sizes, bounds, below, strict=True):
             v1, m1 = min_clearance(ec, ey, s, ac, ay, sz, b, lim)
             assert v.tobytes() == v1.tobytes() and m == m1
+
+
+def test_fcl_distance_first_where_the_compiled_value_says_apart_is_the_same_number():
+    from safety.collision import Z_EXTENT, _place, _signed_distance
+
+    rng = np.random.default_rng(5)
+    ego, ag = (fcl.CollisionObject(fcl.Box(4.084, 1.85, Z_EXTENT)), fcl.CollisionObject(fcl.Box(4.5, 2.0, Z_EXTENT)))
+    kinds = set()
+    for _ in range(400):
+        ec, ey = rng.uniform(-3, 3, (1, 2)), rng.uniform(-np.pi, np.pi, 1)
+        ac, ay = rng.uniform(-6, 6, (1, 1, 2)), rng.uniform(-np.pi, np.pi, (1, 1))
+        hint = float(box_signed_distance(ec, ey, (4.084, 1.85), ac, ay, np.array([[4.5, 2.0]]))[0, 0])
+        _place(ego, ey[0], *ec[0])
+        _place(ag, ay[0, 0], *ac[0, 0])
+        for h in (hint, -hint, 0.0, 5.0):  # the true hint, and wrong ones: fcl still decides
+            assert _signed_distance(ego, ag, h) == _signed_distance(ego, ag)
+        kinds.add(hint > 0)
+    assert kinds == {True, False}
