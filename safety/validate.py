@@ -82,15 +82,46 @@ def _polylines_ok(arr, max_coord, min_length):  # pragma: no cover (compiled)
     return True
 
 
+@njit(cache=True)
+def _ragged_ok(points, starts, max_coord, min_length):  # pragma: no cover (compiled)
+    """`_polylines_ok` for polylines of any lengths stored one after the other in points (N, 2), polyline
+    i from starts[i] to starts[i + 1]."""
+    for i in range(starts.shape[0] - 1):
+        length = 0.0
+        for k in range(starts[i], starts[i + 1]):
+            x, y = points[k, 0], points[k, 1]
+            if not (np.isfinite(x) and np.isfinite(y)) or abs(x) > max_coord or abs(y) > max_coord:
+                return False
+            if k > starts[i]:
+                dx, dy = x - points[k - 1, 0], y - points[k - 1, 1]
+                length += np.sqrt(dx * dx + dy * dy)
+        if not length >= min_length:
+            return False
+    return True
+
+
 def _map_points_ok(map_points) -> bool:
-    """Every polyline valid, checked at once where all have the same number of points (the usual case)."""
+    """Every polyline valid, checked at once: as one (M, P, 2) array where all have the same number of
+    points (the usual case of a network's output), else one after the other in one array (real maps)."""
     try:
         arr = np.asarray(map_points, dtype=np.float64)  # (M, P, 2); ragged or non-numeric input raises
     except (TypeError, ValueError):
-        return False
+        return _ragged_points_ok(map_points)
     if arr.ndim != 3 or arr.shape[1] < 2 or arr.shape[2] != 2:
         return False
     return bool(_polylines_ok(np.ascontiguousarray(arr), MAX_COORD, MIN_LENGTH))
+
+
+def _ragged_points_ok(map_points) -> bool:
+    try:
+        arrs = [np.asarray(p, dtype=np.float64) for p in map_points]
+    except (TypeError, ValueError):
+        return False
+    if not all(a.ndim == 2 and a.shape[0] >= 2 and a.shape[1] == 2 for a in arrs):
+        return False
+    starts = np.zeros(len(arrs) + 1, np.int64)
+    np.cumsum([a.shape[0] for a in arrs], out=starts[1:])
+    return bool(_ragged_ok(np.concatenate(arrs), starts, MAX_COORD, MIN_LENGTH))
 
 
 def validate_input(inp: FilterInput) -> str | None:

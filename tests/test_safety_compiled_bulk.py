@@ -256,3 +256,28 @@ def test_geos_calls_equal_shapely(compiled, monkeypatch):
         at = rng.uniform(-1.0, 12.0, n)
         assert np.array_equal(geos.coordinates(geos.line_interpolate_point(lines, at)),
                               shapely.get_coordinates(shapely.line_interpolate_point(lines, at)))
+
+
+def test_ragged_map_checked_at_once_as_one_by_one():
+    """Polylines of different lengths are checked in one compiled pass; where it finds a fault, the loop
+    over the elements names the first one, as before."""
+    rng = np.random.default_rng(14)
+    base = random_scene(rng, 2, 3)
+    for trial in range(300):
+        pts = [np.cumsum(rng.normal(0.0, 1.0, (int(rng.integers(2, 12)), 2)), 0) for _ in range(int(rng.integers(2, 8)))]
+        fault = trial % 5
+        i = int(rng.integers(len(pts)))
+        if fault == 1:
+            pts[i][int(rng.integers(len(pts[i])))] = np.nan
+        elif fault == 2:
+            pts[i] = pts[i] + 2000.0
+        elif fault == 3:
+            pts[i] = np.repeat(pts[i][:1], len(pts[i]), 0)
+        elif fault == 4:
+            pts[i] = pts[i][:1]
+        inp = dataclasses.replace(base, map_points=tuple(pts), map_labels=np.zeros(len(pts), np.int64),
+                                  map_scores=np.ones(len(pts)))
+        msg = validate_input(inp)
+        assert (msg is None) == (fault == 0)
+        if fault:  # the faulty element named, whatever the others' lengths
+            assert msg.startswith(f"map[{i}].points: "), msg
