@@ -16,10 +16,12 @@ import numpy as np
 from numba import njit
 
 from safety.input import BOUNDARY, DIVIDER, FilterInput
+from safety.linearize_kernels import agent_separation
 from safety.map_resample import resample
 from safety.poses import headings
-from safety.separation import box_separation, point_separation
 from safety.tracks import Tracks, agent_tracks
+
+_NO_AXES = np.zeros((0, 0, 2))  # agent_separation's earlier axes, unread without the consistency pass
 
 
 @dataclass(frozen=True)
@@ -30,6 +32,7 @@ class MapPoints:
     element: np.ndarray  # (N,) index of the polyline (0..E-1 among those kept)
     h0: np.ndarray  # (E,) t0 clearance per polyline: boundary distance minus margin [m]; divider unused
     count: int  # E
+    d0: np.ndarray  # (N,) signed distance [m] from the ego box at t0 to each point
 
 
 @dataclass(frozen=True)
@@ -86,7 +89,8 @@ def _map_points(inp: FilterInput, label: int, cfg, centres: np.ndarray, reach: f
     d, d0 = _point_reach(q, centres, c0[0], c0[1], ego_box[0], ego_box[1])
     near = d <= reach
     if not near.any():
-        return MapPoints(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, int), np.zeros(0), 0)
+        return MapPoints(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, int), np.zeros(0), 0,
+                         np.zeros(0))
     has = np.zeros(len(chosen), bool)  # polylines with a point within reach; the others are dropped
     has[line[near]] = True
     h0 = np.minimum.reduceat(d0, np.searchsorted(line, np.arange(len(chosen))))[has] - threshold
@@ -94,7 +98,7 @@ def _map_points(inp: FilterInput, label: int, cfg, centres: np.ndarray, reach: f
     nrm = np.stack([-tan[:, 1], tan[:, 0]], 1)
     side = np.where(((c0 - q[near]) * nrm).sum(1) >= 0, 1.0, -1.0)
     element = (np.cumsum(has) - 1)[line[near]]
-    return MapPoints(q[near], tan, nrm * side[:, None], element, h0, int(has.sum()))
+    return MapPoints(q[near], tan, nrm * side[:, None], element, h0, int(has.sum()), d0[near])
 
 
 def prepare(inp: FilterInput, cfg, tracks: Tracks | None = None, deadline: float = math.inf,
@@ -116,17 +120,19 @@ def prepare(inp: FilterInput, cfg, tracks: Tracks | None = None, deadline: float
             d = tracks.centers[:, 0] - c0
             h0 = np.maximum(np.abs(d[:, 0]) - cfg.agent_front_margin, np.abs(d[:, 1]) - cfg.agent_side_margin)
         else:
-            h0, _ = box_separation(np.broadcast_to(c0, (len(tracks), 2)), np.zeros(len(tracks)),
-                                   ego.length / 2 + cfg.agent_front_margin, ego.width / 2 + cfg.agent_side_margin,
-                                   tracks.centers[:, 0], tracks.yaws[:, 0], tracks.sizes[:, 0] / 2,
-                                   tracks.sizes[:, 1] / 2)
+            # box_separation's numbers, from the compiled pass the solver rounds use (one pose, t0)
+            hl, hw = ego.length / 2, ego.width / 2
+            h0 = agent_separation(c0[None], np.zeros(1), np.ascontiguousarray(tracks.centers[:, :1]),
+                                  np.ascontiguousarray(tracks.yaws[:, :1]), tracks.sizes[:, 0] / 2,
+                                  tracks.sizes[:, 1] / 2, hl, hw, hl + cfg.agent_front_margin,
+                                  hw + cfg.agent_side_margin, False, _NO_AXES, _NO_AXES, False)[2][:, 0]
     box = (ego.length / 2, ego.width / 2)
     bnd = _map_points(inp, BOUNDARY, cfg, centres, half_diag + cfg.boundary_margin + cfg.prefilter_distance, box,
                       cfg.boundary_margin)
     div = _map_points(inp, DIVIDER, cfg, centres, half_diag + cfg.divider_radius + cfg.prefilter_distance, box, 0.0)
     h0_dir = np.inf
     if div.count:
-        d0, _ = point_separation(np.array([ego.rear_axle_to_center, 0.0]), np.zeros(1), *box, div.points)
+        d0 = div.d0  # the t0 box to each point (point_separation's numbers, from the compiled map pass)
         near = d0 <= cfg.divider_radius
         if near.any():
             ang = np.arctan2(div.tangents[near, 1], div.tangents[near, 0])

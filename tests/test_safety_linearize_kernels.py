@@ -232,3 +232,33 @@ def test_divider_slots_equal_numpy():
                       *got)
         for g, w in zip(got, want, strict=True):
             assert g.tobytes() == w.tobytes()
+
+
+def test_prepared_t0_clearances_are_the_numpy_geometrys():
+    """The per-scene t0 values from the compiled passes equal the vectorised numpy geometry, bit for bit:
+    each kept agent's separating-axis clearance to the inflated footprint, and the divider heading margin
+    from the t0 box's distance to each divider point."""
+    from safety import FilterConfig
+    from safety.prepare import prepare
+    from safety.random_scene import random_scene
+
+    rng = np.random.default_rng(23)
+    cfg = FilterConfig()
+    checked = 0
+    for _ in range(60):
+        inp = random_scene(rng, int(rng.integers(0, 24)), int(rng.integers(0, 12)), near_fraction=0.7)
+        prep = prepare(inp, cfg)
+        ego, tr = inp.ego, prep.tracks
+        c0 = np.array([ego.rear_axle_to_center, 0.0])
+        if len(tr):
+            ref, _ = box_separation(np.broadcast_to(c0, (len(tr), 2)), np.zeros(len(tr)),
+                                    ego.length / 2 + cfg.agent_front_margin, ego.width / 2 + cfg.agent_side_margin,
+                                    tr.centers[:, 0], tr.yaws[:, 0], tr.sizes[:, 0] / 2, tr.sizes[:, 1] / 2)
+            assert prep.h0_inflated.tobytes() == ref.tobytes()
+            checked += 1
+        dv = prep.dividers
+        if dv.count:
+            d0, _ = point_separation(c0, np.zeros(1), ego.length / 2, ego.width / 2, dv.points)
+            assert dv.d0.tobytes() == d0.tobytes()
+            checked += 1
+    assert checked > 60
