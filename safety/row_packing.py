@@ -12,7 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
-ROW_BUCKETS = (16, 32, 48, 64, 96, 128, 192, 256, 384, 512, 768, 1024)
+# row capacities: fine steps, since every padded row is one more slack of the minimum-violation problem
+# (OSQP's cost per iteration grows with it); 40 capacities, 8 ... 1024
+ROW_BUCKETS = (tuple(range(8, 129, 8)) + tuple(range(144, 257, 16)) + tuple(range(288, 513, 32))
+               + tuple(range(576, 1025, 64)))
 INACTIVE = -1e30  # at or below this, a lower bound binds nothing (OSQP's infinity)
 
 

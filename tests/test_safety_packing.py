@@ -10,8 +10,9 @@ from safety.row_packing import binding_rows, pack, row_capacity
 
 
 def test_row_capacity_rounds_up_and_grows():
-    assert row_capacity(0) == 16
-    assert row_capacity(17) == 32
+    assert row_capacity(0) == 8
+    assert row_capacity(17) == 24 and row_capacity(129) == 144  # fine steps: little padding
+    assert all(row_capacity(k) >= k and row_capacity(k) - k < max(8, k // 8) + 1 for k in range(1025))
     assert row_capacity(1024) == 1024
     assert row_capacity(1025) == 1280
     with pytest.raises(ValueError, match="do not fit"):
