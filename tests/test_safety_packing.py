@@ -61,14 +61,16 @@ def test_packed_qp_has_the_full_qps_solution():
     assert np.allclose(solve(A, lo), solve(A_p, lo_p), atol=1e-5)
 
 
+def _random_pairs(rng, P: int, A: int):
+    """Ego poses (P, 2), (P,) and agent boxes (A, P, 2), (A, P), sizes (A, 2), scattered over 16 m."""
+    return (rng.uniform(-8, 8, (P, 2)), rng.uniform(-np.pi, np.pi, P), rng.uniform(-8, 8, (A, P, 2)),
+            rng.uniform(-np.pi, np.pi, (A, P)), rng.uniform(0.5, 6.0, (A, 2)))
+
+
 def test_compiled_box_distance_is_fcls():
     rng = np.random.default_rng(2)
     P, A = 30, 12
-    ec = rng.uniform(-8, 8, (P, 2))
-    ey = rng.uniform(-np.pi, np.pi, P)
-    ac = rng.uniform(-8, 8, (A, P, 2))
-    ay = rng.uniform(-np.pi, np.pi, (A, P))
-    sz = rng.uniform(0.5, 6.0, (A, 2))
+    ec, ey, ac, ay, sz = _random_pairs(rng, P, A)
     ref = np.zeros((A, P))  # fcl on every pair
     _fcl_pairs([(a, p) for a in range(A) for p in range(P)], ec, ey, (4.084, 1.85), ac, ay, sz, ref)
     assert (ref < 0).mean() > 0.05 and (ref > 0).mean() > 0.5  # both overlaps and gaps are exercised
@@ -114,11 +116,7 @@ def test_clearances_for_several_ego_sizes_are_each_sizes_own():
     bit, the fcl confirmations (near each bound, and the minimum) included."""
     rng = np.random.default_rng(4)
     P, A = 24, 10
-    ec = rng.uniform(-8, 8, (P, 2))
-    ey = rng.uniform(-np.pi, np.pi, P)
-    ac = rng.uniform(-8, 8, (A, P, 2))
-    ay = rng.uniform(-np.pi, np.pi, (A, P))
-    sz = rng.uniform(0.5, 6.0, (A, 2))
+    ec, ey, ac, ay, sz = _random_pairs(rng, P, A)
     sizes = ((4.084, 1.85), (10.084, 4.85))
     one = [box_signed_distance(ec, ey, s, ac, ay, sz) for s in sizes]
     both = box_signed_distances(ec, ey, sizes, ac, ay, sz)
