@@ -97,7 +97,7 @@ def _agents(inp, cfg, tracks: Tracks, fp: _Footprints, times, decay, failures, s
     if cfg.agent_rule == "centre":
         coll0 = _cached(inp, ("coll0", key), lambda: min_clearance(
             c0, np.zeros(1), real, *t0_agents, 0.0, T0_CONFIRM)[1])
-        vals, coll = min_clearance(e_ctr, e_yaw, real, a_pos, a_yaw, tracks.sizes, -cfg.tolerance)  # the decision
+        _, coll = min_clearance(e_ctr, e_yaw, real, a_pos, a_yaw, tracks.sizes, -cfg.tolerance)  # the decision
         d = a_pos - e_ctr[None]  # fixed ego t0 axes
         h = np.maximum(np.abs(d[..., 0]) - cfg.agent_front_margin, np.abs(d[..., 1]) - cfg.agent_side_margin)
         d0 = tracks.centers[:, 0] - c0
@@ -108,8 +108,8 @@ def _agents(inp, cfg, tracks: Tracks, fp: _Footprints, times, decay, failures, s
         size = (ego.length + 2 * cfg.agent_front_margin, ego.width + 2 * cfg.agent_side_margin)
         coll0, h0 = _cached(inp, ("t0_agents", key, size), lambda: _t0_agents(c0, real, size, t0_agents))
         bound = _bound(h0[:, None], tau, decay)
-        (vals, coll), (h, margin) = min_clearances(e_ctr, e_yaw, (real, size), a_pos, a_yaw, tracks.sizes,
-                                                   (-cfg.tolerance, bound - cfg.tolerance), (np.inf, np.inf))
+        (_, coll), (h, margin) = min_clearances(e_ctr, e_yaw, (real, size), a_pos, a_yaw, tracks.sizes,
+                                                (-cfg.tolerance, bound - cfg.tolerance), (np.inf, np.inf))
     if coll < -cfg.tolerance:
         failures.append(f"collision: real footprint overlaps an agent by {-coll:.3f} m")
         short_out.append(10.0 * -coll)

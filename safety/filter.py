@@ -227,7 +227,7 @@ class SafetyFilter:
         compiled kernel runs. The results are discarded, and no later result depends on them
         (safety.osqp_structure); they run without the time budget, so that every kernel loads here. With a
         time budget (`time_budget_ms`) or a compiled NLP (`nlp_compile`) it also builds every problem
-        structure of this horizon (`build_all`: the QP's OSQP ones, ~0.15 s; the NLP's, ~3 s). Returns its
+        structure of this horizon (`build_all`: the QP's OSQP ones, ~0.5 s; the NLP's, ~3 s). Returns its
         wall time [ms]. Without it the first plan of a process carries ~1 s of loading in its `solve_ms`; structures
         of capacities the warm-up did not need are still built on first use (an NLP structure 0.1-1 s, an
         OSQP one about 1 ms)."""
@@ -247,7 +247,7 @@ class SafetyFilter:
             self.config = config
         fallback_warm_up()  # the braking profile's linear programme (safety.fallback), where a stop needs it
         if (self.config.time_budget_ms > 0 or self.config.nlp_compile) and hasattr(self.backend, "build_all"):
-            # no structure is built inside a plan's budget (QP ~0.15 s, NLP ~3 s) or compiled inside a plan's time (the
+            # no structure is built inside a plan's budget (QP ~0.5 s, NLP ~3 s) or compiled inside a plan's time (the
             # first time per horizon ~150 s; later, from the cache, ~2.3 s)
             self.backend.build_all(int(horizon))
         return 1e3 * (time.perf_counter() - start)

@@ -65,27 +65,9 @@ def _number(value, name: str, lo: float, hi: float) -> str | None:
 
 
 @njit(cache=True)
-def _polylines_ok(arr, max_coord, min_length):  # pragma: no cover (compiled)
-    """(M, P, 2): every point finite and within max_coord, every polyline at least min_length long."""
-    M, P = arr.shape[0], arr.shape[1]
-    for i in range(M):
-        length = 0.0
-        for k in range(P):
-            x, y = arr[i, k, 0], arr[i, k, 1]
-            if not (np.isfinite(x) and np.isfinite(y)) or abs(x) > max_coord or abs(y) > max_coord:
-                return False
-            if k:
-                dx, dy = x - arr[i, k - 1, 0], y - arr[i, k - 1, 1]
-                length += np.sqrt(dx * dx + dy * dy)
-        if not length >= min_length:
-            return False
-    return True
-
-
-@njit(cache=True)
-def _ragged_ok(points, starts, max_coord, min_length):  # pragma: no cover (compiled)
-    """`_polylines_ok` for polylines of any lengths stored one after the other in points (N, 2), polyline
-    i from starts[i] to starts[i + 1]."""
+def _polylines_ok(points, starts, max_coord, min_length):  # pragma: no cover (compiled)
+    """Polylines stored one after the other in points (N, 2), polyline i from starts[i] to starts[i + 1]:
+    every point finite and within max_coord, every polyline at least min_length long."""
     for i in range(starts.shape[0] - 1):
         length = 0.0
         for k in range(starts[i], starts[i + 1]):
@@ -101,27 +83,25 @@ def _ragged_ok(points, starts, max_coord, min_length):  # pragma: no cover (comp
 
 
 def _map_points_ok(map_points) -> bool:
-    """Every polyline valid, checked at once: as one (M, P, 2) array where all have the same number of
-    points (the usual case of a network's output), else one after the other in one array (real maps)."""
+    """Every polyline valid, checked at once in one compiled pass: as one (M, P, 2) array where all have the
+    same number of points (the usual case of a network's output), else one after the other (real maps)."""
     try:
         arr = np.asarray(map_points, dtype=np.float64)  # (M, P, 2); ragged or non-numeric input raises
     except (TypeError, ValueError):
-        return _ragged_points_ok(map_points)
+        try:
+            arrs = [np.asarray(p, dtype=np.float64) for p in map_points]
+        except (TypeError, ValueError):
+            return False
+        if not all(a.ndim == 2 and a.shape[0] >= 2 and a.shape[1] == 2 for a in arrs):
+            return False
+        starts = np.zeros(len(arrs) + 1, np.int64)
+        np.cumsum([a.shape[0] for a in arrs], out=starts[1:])
+        return bool(_polylines_ok(np.concatenate(arrs), starts, MAX_COORD, MIN_LENGTH))
     if arr.ndim != 3 or arr.shape[1] < 2 or arr.shape[2] != 2:
         return False
-    return bool(_polylines_ok(np.ascontiguousarray(arr), MAX_COORD, MIN_LENGTH))
-
-
-def _ragged_points_ok(map_points) -> bool:
-    try:
-        arrs = [np.asarray(p, dtype=np.float64) for p in map_points]
-    except (TypeError, ValueError):
-        return False
-    if not all(a.ndim == 2 and a.shape[0] >= 2 and a.shape[1] == 2 for a in arrs):
-        return False
-    starts = np.zeros(len(arrs) + 1, np.int64)
-    np.cumsum([a.shape[0] for a in arrs], out=starts[1:])
-    return bool(_ragged_ok(np.concatenate(arrs), starts, MAX_COORD, MIN_LENGTH))
+    M, P = arr.shape[:2]
+    return bool(_polylines_ok(np.ascontiguousarray(arr).reshape(M * P, 2), np.arange(M + 1, dtype=np.int64) * P,
+                              MAX_COORD, MIN_LENGTH))
 
 
 def validate_input(inp: FilterInput) -> str | None:

@@ -375,7 +375,6 @@ def run(args: argparse.Namespace) -> int:
             for b, budget in [(b, x) for b in backends for x in [base.time_budget_ms] + budgets]:
                 f = SafetyFilter(dataclasses.replace(base, backend=b, time_budget_ms=budget))
                 t = time.perf_counter()
-                f.filter(need if need is not None else scenes[0])
                 _warm(f, scenes[0])
                 build = 1e3 * (time.perf_counter() - t)
                 res, cpu = _timed(f, scenes, f"{b} a{na} m{nm}")
