@@ -4,8 +4,9 @@ Variables x (n) with the quadratic objective (x - raw)^T H (x - raw); rows A x >
 capacity (dense over the n columns, so the sparsity pattern never changes), then n trust-region rows
 |x - center| <= radius. The soft problem adds a slack s >= 0 to every linearised row (A x + s >= l),
 priced linearly per solve (safety.slack_prices) plus 1e-2 s^2. Set up once, then each solve only
-updates q, l, u and A's values and warm-starts at the centre with zero duals (the rows are packed anew
-each round, so earlier duals belong to other rows, often of another scene).
+updates q, l, u and A's values and warm-starts at the centre with the duals it is given, zero by default
+(the rows are packed anew each round, so the structure's own last duals belong to other rows, often of
+another scene; the caller maps a round's duals to the next one's rows, safety.row_packing.RowDuals).
 
 A solve depends on nothing but its own numbers (a plan is the same alone, after other plans, or on another
 worker process), bit for bit. Two pieces of OSQP state carried over otherwise:
@@ -69,10 +70,13 @@ class TrustRegionQP:
         self._time_limited = False  # OSQP's time limit is set (a deadline); put back before a solve without one
 
     def solve(self, raw: np.ndarray, A_rows: np.ndarray, l_rows: np.ndarray, center: np.ndarray | None = None,
-              radius: float = np.inf, price: np.ndarray | None = None, deadline: float = math.inf):
+              radius: float = np.inf, price: np.ndarray | None = None, deadline: float = math.inf,
+              duals: np.ndarray | None = None):
         """One solve: A_rows (m_lin, n) x >= l_rows, x within `radius` per coordinate of `center` (n values,
         any shape; default the origin). `price` (m_lin,): the slack price per row, required when soft.
-        `deadline` (time.perf_counter()): OSQP stops there (status time limit reached), the time budget."""
+        `deadline` (time.perf_counter()): OSQP stops there (status time limit reached), the time budget.
+        `duals` (m + ns,): OSQP's dual warm start in its row order (linearised rows, trust region, slack
+        bounds; default zero)."""
         q = -2.0 * self.H @ np.asarray(raw).reshape(-1)
         r = min(radius, INF)
         c = np.zeros(self.n) if center is None else np.asarray(center).reshape(-1)
@@ -88,7 +92,8 @@ class TrustRegionQP:
             Ax = np.concatenate([Ax, np.ones(2 * self.ns)])
         self.solver.update(q=self._zero_q, Ax=Ax, Px=self._Px)  # the scaling from exact numbers only
         self.solver.update(q=q, l=lo, u=u, Ax=Ax)
-        self.solver.warm_start(x=np.concatenate([c, np.zeros(self.ns)]), y=np.zeros(self.m + self.ns))
+        y = np.zeros(self.m + self.ns) if duals is None else duals
+        self.solver.warm_start(x=np.concatenate([c, np.zeros(self.ns)]), y=y)
         if self._rho_changed:
             self.solver.update_settings(rho=self._rho0)
         if deadline < math.inf or self._time_limited:

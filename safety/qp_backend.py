@@ -5,7 +5,8 @@ has no feasible point, the soft problem adds a slack s >= 0 to every row (A_z z 
 at `slack_weight` (minimum violation), kinematic rows 100x higher so drivability goes last. After the first
 round, a trust region |z - z_k| <= radius keeps each round where its linearisation holds. A_z is kept dense
 over the 2T position columns so its sparsity pattern never changes: each round only `update(q, l, Ax)`
-and a warm start from the previous round. Rounds: linearise at the raw plan, then at each solution, until
+and a warm start from the previous round (a minimum-violation round also from the duals of the plan's
+last one, safety.row_packing.RowDuals). Rounds: linearise at the raw plan, then at each solution, until
 the plan moves less than 1 mm or `sqp_iterations` are spent; then, where the last round was feasible and
 still moved more than `sqp_refine_step`, up to `sqp_refine_rounds` (default 0) more hard rounds, which only
 refine a feasible plan (one without a feasible point ends them, and its predecessor stays the plan). A round takes
@@ -29,7 +30,7 @@ from safety.objective import cost_matrix, difference_matrix
 from safety.osqp_structure import SOLVED, UNFINISHED, TrustRegionQP
 from safety.path_speed import cached_path_problem, retime_along_path
 from safety.prepare import Prepared
-from safety.row_packing import binding_rows, pack, row_capacity
+from safety.row_packing import RowDuals, binding_rows, pack, row_capacity
 from safety.slack_prices import SOFT_ITER_FACTOR, slack_prices
 
 OK_STATUS = SOLVED
@@ -105,16 +106,25 @@ class QPBackend:
                 cached_path_problem(self._path_problems, largest, cfg, soft, cap)
         return len(self._problems) + len(self._path_problems) - before
 
-    def _solve_packed(self, layout: Layout, soft: bool, raw, A_z, l_rows, plan, radius, deadline: float):
+    def _solve_packed(self, layout: Layout, soft: bool, raw, A_z, l_rows, plan, radius, deadline: float,
+                      duals: list | None = None):
         """Solve with only the rows that can bind within the trust region (safety.row_packing); OSQP stops
-        at `deadline` (time.perf_counter(), the time budget)."""
+        at `deadline` (time.perf_counter(), the time budget). `duals` (soft only): a one-element list, the
+        RowDuals of the plan's last minimum-violation round (the warm start) or None, replaced by this one's."""
         keep = binding_rows(A_z, l_rows, plan.reshape(-1), radius)
         cap = row_capacity(int(keep.sum()))
         price = self._prices.get(layout)
         if price is None:
             price = self._prices[layout] = slack_prices(layout, self.cfg)
         A_p, l_p, price_p = pack(A_z, l_rows, price, keep, cap)
-        return self.problem(layout, soft, cap).solve(raw, A_p, l_p, plan, radius, price_p, deadline)
+        qp = self.problem(layout, soft, cap)
+        if duals is None:
+            return qp.solve(raw, A_p, l_p, plan, radius, price_p, deadline)
+        y0 = None if duals[0] is None else duals[0].pack(keep, qp.m, qp.ns)
+        res = qp.solve(raw, A_p, l_p, plan, radius, price_p, deadline, y0)
+        if res.info.status_val in SOFT_OK and res.y is not None:
+            duals[0] = RowDuals.unpack(res.y, keep, qp.m)
+        return res
 
     def solve(self, prep: Prepared, cfg, start: np.ndarray | None = None) -> SolveOutput:
         """Hard-constrained rounds; once a round is infeasible, the soft (minimum-violation) problem."""
@@ -124,6 +134,7 @@ class QPBackend:
         plan = raw.copy() if start is None else np.asarray(start, np.float64).copy()
         soft, max_slack, rounds, step = False, 0.0, 0, 0.0
         feasible: list[np.ndarray] = []
+        duals = [None]  # the last minimum-violation round's RowDuals: the next one's warm start
         for it in range(1, cfg.sqp_iterations + cfg.sqp_refine_rounds + 1):
             if it > cfg.sqp_iterations and (soft or step < cfg.sqp_refine_step):
                 break  # refinement rounds follow a feasible round that still moved
@@ -143,7 +154,7 @@ class QPBackend:
                 break  # a refinement round without a feasible point keeps the plan; so does a spent budget
             if not hard:  # this round's linearisation has no feasible point: minimum violation instead
                 res = self._solve_packed(layout, True, raw, A_z, l_rows, plan, min(radius, cfg.trust_region_soft),
-                                         prep.deadline)
+                                         prep.deadline, duals)
             soft = not hard
             status = res.info.status_val
             if status not in (SOFT_OK if soft else OK_STATUS) or res.x is None or not np.all(np.isfinite(res.x)):

@@ -6,9 +6,15 @@ exceeds r * |a|_1 (its smallest value over that box is still >= l). Dropping the
 feasible set, so the solution is unchanged, while OSQP's cost per ADMM iteration and its iteration count
 fall with the row count. The kept rows go into a structure of a fixed row capacity (ROW_BUCKETS), padded
 with zero rows that bound nothing, so each capacity keeps one structure that is only updated.
+
+A soft solve's duals, mapped back to the layout's rows (RowDuals), warm-start the next minimum-violation
+round of the same plan: a row keeps its layout index across rounds (its slot, pose and kind), so its
+multiplier carries over wherever it is packed next.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -50,3 +56,31 @@ def pack(A: np.ndarray, lo: np.ndarray, price: np.ndarray, keep: np.ndarray, cap
     price_p = np.zeros(capacity)
     price_p[:k] = price[keep]
     return A_p, lo_p, price_p
+
+
+@dataclass(frozen=True)
+class RowDuals:
+    """A soft solve's duals by layout row: `rows` (L,) of each linearised row A z + s >= l, `slacks` (L,) of
+    its slack bound s >= 0; zero for rows that were not packed (they did not bind)."""
+
+    rows: np.ndarray
+    slacks: np.ndarray
+
+    @classmethod
+    def unpack(cls, y: np.ndarray, keep: np.ndarray, m: int) -> RowDuals:
+        """From OSQP's duals y (m + capacity,) of a soft structure with m = capacity + n rows before the
+        slack bounds, whose first keep.sum() rows are the layout rows `keep` (L,) in order."""
+        k = int(keep.sum())
+        rows, slacks = np.zeros(len(keep)), np.zeros(len(keep))
+        rows[keep] = y[:k]
+        slacks[keep] = y[m:m + k]
+        return cls(rows, slacks)
+
+    def pack(self, keep: np.ndarray, m: int, ns: int) -> np.ndarray:
+        """OSQP's dual warm start (m + ns,) for a soft structure whose first keep.sum() rows are the layout
+        rows `keep` (L,); the trust region's and the padding's duals zero."""
+        k = int(keep.sum())
+        y = np.zeros(m + ns)
+        y[:k] = self.rows[keep]
+        y[m:m + k] = self.slacks[keep]
+        return y

@@ -6,7 +6,7 @@ import pytest
 
 from safety.box_distance import box_signed_distance, box_signed_distances
 from safety.collision import _fcl_pairs, min_clearance, min_clearances, pair_clearance
-from safety.row_packing import binding_rows, pack, row_capacity
+from safety.row_packing import RowDuals, binding_rows, pack, row_capacity
 
 
 def test_row_capacity_rounds_up_and_grows():
@@ -59,6 +59,43 @@ def test_packed_qp_has_the_full_qps_solution():
     assert keep.sum() < m  # something was dropped
     A_p, lo_p, _ = pack(A, lo, np.ones(m), keep, row_capacity(int(keep.sum())))
     assert np.allclose(solve(A, lo), solve(A_p, lo_p), atol=1e-5)
+
+
+def test_row_duals_follow_their_layout_rows_into_another_packing():
+    from safety.osqp_structure import TrustRegionQP
+
+    rng = np.random.default_rng(6)
+    n, L = 4, 60
+    H = np.eye(n)
+    A = rng.normal(size=(L, n))
+    lo = A @ np.zeros(n) + rng.uniform(-3.0, 1.0, L)  # some rows violated at the centre: slacks in use
+    price = np.full(L, 1e3)
+    raw = rng.normal(size=n)
+
+    def solve(keep, duals=None):
+        cap = row_capacity(int(keep.sum()))
+        qp = TrustRegionQP(H, cap, soft=True, eps=1e-5, max_iter=20000)
+        A_p, lo_p, price_p = pack(A, lo, price, keep, cap)
+        y0 = None if duals is None else duals.pack(keep, qp.m, qp.ns)
+        res = qp.solve(raw, A_p, lo_p, np.zeros(n), 2.0, price_p, duals=y0)
+        return res, RowDuals.unpack(res.y, keep, qp.m)
+
+    first = binding_rows(A, lo, np.zeros(n), 2.0)
+    res1, duals = solve(first)
+    assert (duals.rows[~first] == 0).all() and (np.abs(duals.rows[first]) > 1.0).any()
+    # another packing of the same layout rows (some dropped, so they move up): each keeps its multiplier
+    second = first.copy()
+    second[np.nonzero(first)[0][:5]] = False
+    cap = row_capacity(int(second.sum()))
+    y0 = duals.pack(second, cap + n, cap)
+    k = int(second.sum())
+    assert np.array_equal(y0[:k], duals.rows[second]) and np.array_equal(y0[cap + n:cap + n + k], duals.slacks[second])
+    assert not y0[k:cap + n].any() and not y0[cap + n + k:].any()  # padding and trust region start at zero
+    # warm-started from its own solution's duals, the same problem converges at once to the same point
+    again, _ = solve(first, duals)
+    cold, _ = solve(first)
+    assert again.info.iter < cold.info.iter
+    assert np.allclose(again.x[:n], res1.x[:n], atol=1e-4)
 
 
 def _random_pairs(rng, P: int, A: int):
