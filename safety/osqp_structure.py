@@ -3,7 +3,7 @@
 Variables x (n) with the quadratic objective (x - raw)^T H (x - raw); rows A x >= l over a fixed row
 capacity (dense over the n columns, so the sparsity pattern never changes), then n trust-region rows
 |x - center| <= radius. The soft problem adds a slack s >= 0 to every linearised row (A x + s >= l),
-priced linearly per solve (safety.slack_prices) plus 1e-2 s^2. Set up once, then each solve only
+priced linearly per solve (safety.slack_prices) plus 1e-2 s^2, or pinned at 0 (a hard row of the soft problem). Set up once, then each solve only
 updates q, l, u and A's values and warm-starts at the centre with the duals it is given, zero by default
 (the rows are packed anew each round, so the structure's own last duals belong to other rows, often of
 another scene; the caller maps a round's duals to the next one's rows, safety.row_packing.RowDuals).
@@ -71,12 +71,13 @@ class TrustRegionQP:
 
     def solve(self, raw: np.ndarray, A_rows: np.ndarray, l_rows: np.ndarray, center: np.ndarray | None = None,
               radius: float = np.inf, price: np.ndarray | None = None, deadline: float = math.inf,
-              duals: np.ndarray | None = None):
+              duals: np.ndarray | None = None, pinned: np.ndarray | None = None):
         """One solve: A_rows (m_lin, n) x >= l_rows, x within `radius` per coordinate of `center` (n values,
         any shape; default the origin). `price` (m_lin,): the slack price per row, required when soft.
         `deadline` (time.perf_counter()): OSQP stops there (status time limit reached), the time budget.
         `duals` (m + ns,): OSQP's dual warm start in its row order (linearised rows, trust region, slack
-        bounds; default zero)."""
+        bounds; default zero). `pinned` (m_lin,) bool, soft only: rows whose slack is held at 0 (hard rows
+        of the soft problem, safety.slack_prices.pinned_slacks)."""
         q = -2.0 * self.H @ np.asarray(raw).reshape(-1)
         r = min(radius, INF)
         c = np.zeros(self.n) if center is None else np.asarray(center).reshape(-1)
@@ -88,7 +89,7 @@ class TrustRegionQP:
                 raise ValueError("the soft problem needs the slack price of every row")
             q = np.concatenate([q, price])
             lo = np.concatenate([lo, np.zeros(self.ns)])
-            u = np.concatenate([u, np.full(self.ns, np.inf)])
+            u = np.concatenate([u, np.full(self.ns, np.inf) if pinned is None else np.where(pinned, 0.0, np.inf)])
             Ax = np.concatenate([Ax, np.ones(2 * self.ns)])
         self.solver.update(q=self._zero_q, Ax=Ax, Px=self._Px)  # the scaling from exact numbers only
         self.solver.update(q=q, l=lo, u=u, Ax=Ax)

@@ -19,8 +19,8 @@ from safety.linearize import Layout, linearize
 from safety.objective import step_cost_matrix
 from safety.osqp_structure import SOLVED, UNFINISHED, TrustRegionQP
 from safety.prepare import Prepared
-from safety.row_packing import binding_rows, pack, row_capacity
-from safety.slack_prices import SOFT_ITER_FACTOR, slack_prices
+from safety.row_packing import binding_rows, pack, pack_flags, row_capacity
+from safety.slack_prices import SOFT_ITER_FACTOR, pinned_slacks, slack_prices
 
 EXTEND = 30.0  # [m] straight extension beyond the raw path's end
 HARD_EPS = 1e-4  # OSQP tolerance of the hard re-timing problem
@@ -100,8 +100,9 @@ def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_
             keep = binding_rows(A_s, l_s, s, rad)  # only rows that can bind (same feasible set)
             cap = row_capacity(int(keep.sum()))
             A_p, l_p, price_p = pack(A_s, l_s, price, keep, cap)
+            pinned = pack_flags(pinned_slacks(layout, A_s, l_s, s), keep, cap) if soft else None
             res = cached_path_problem(problems, layout, cfg, soft, cap).solve(s_raw, A_p, l_p, s, rad, price_p,
-                                                                              prep.deadline)
+                                                                              prep.deadline, pinned=pinned)
             # a soft solve stopped at the iteration or time limit is still a candidate
             if res.info.status_val in SOLVED or (soft and res.info.status_val in UNFINISHED):
                 break

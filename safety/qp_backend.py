@@ -30,8 +30,8 @@ from safety.objective import cost_matrix, difference_matrix
 from safety.osqp_structure import SOLVED, UNFINISHED, TrustRegionQP
 from safety.path_speed import cached_path_problem, retime_along_path
 from safety.prepare import Prepared
-from safety.row_packing import RowDuals, binding_rows, pack, row_capacity
-from safety.slack_prices import SOFT_ITER_FACTOR, slack_prices
+from safety.row_packing import RowDuals, binding_rows, pack, pack_flags, row_capacity
+from safety.slack_prices import SOFT_ITER_FACTOR, pinned_slacks, slack_prices
 
 OK_STATUS = SOLVED
 # the soft problem always has a solution; an unfinished one is still a candidate (the verifier decides)
@@ -118,10 +118,13 @@ class QPBackend:
             price = self._prices[layout] = slack_prices(layout, self.cfg)
         A_p, l_p, price_p = pack(A_z, l_rows, price, keep, cap)
         qp = self.problem(layout, soft, cap)
-        if duals is None:
+        if not soft:
             return qp.solve(raw, A_p, l_p, plan, radius, price_p, deadline)
-        y0 = None if duals[0] is None else duals[0].pack(keep, qp.m, qp.ns)
-        res = qp.solve(raw, A_p, l_p, plan, radius, price_p, deadline, y0)
+        pinned = pack_flags(pinned_slacks(layout, A_z, l_rows, plan.reshape(-1)), keep, cap)
+        y0 = None if duals is None or duals[0] is None else duals[0].pack(keep, qp.m, qp.ns)
+        res = qp.solve(raw, A_p, l_p, plan, radius, price_p, deadline, y0, pinned)
+        if duals is None:
+            return res
         if res.info.status_val in SOFT_OK and res.y is not None:
             duals[0] = RowDuals.unpack(res.y, keep, qp.m)
         return res

@@ -58,6 +58,13 @@ def pack(A: np.ndarray, lo: np.ndarray, price: np.ndarray, keep: np.ndarray, cap
     return A_p, lo_p, price_p
 
 
+def pack_flags(flags: np.ndarray, keep: np.ndarray, capacity: int) -> np.ndarray:
+    """(capacity,) bool: the kept rows' `flags` (m,) in `pack`'s order, False for the padding."""
+    out = np.zeros(capacity, bool)
+    out[:int(keep.sum())] = flags[keep]
+    return out
+
+
 @dataclass(frozen=True)
 class RowDuals:
     """A soft solve's duals by layout row: `rows` (L,) of each linearised row A z + s >= l, `slacks` (L,) of

@@ -98,6 +98,34 @@ def test_row_duals_follow_their_layout_rows_into_another_packing():
     assert np.allclose(again.x[:n], res1.x[:n], atol=1e-4)
 
 
+def test_kinematic_rows_that_hold_at_the_centre_stay_hard_in_the_soft_problem():
+    from safety.linearize import Layout
+    from safety.osqp_structure import TrustRegionQP
+    from safety.slack_prices import pinned_slacks
+
+    layout = Layout(horizon=2, substeps=1, agent_slots=1, boundary_slots=0, divider_slots=0)
+    L, k, n = layout.linear_rows, layout.safety_rows, 4
+    rng = np.random.default_rng(7)
+    A = rng.normal(size=(L, n))
+    centre = np.zeros(n)
+    lo = np.full(L, -np.inf)
+    lo[:k] = 0.5  # safety rows, all violated at the centre (A @ 0 = 0 < 0.5)
+    lo[k:k + 4] = -0.2  # kinematic rows that hold at the centre
+    lo[k + 4:k + 6] = 0.3  # kinematic rows broken there
+    pinned = pinned_slacks(layout, A, lo, centre)
+    assert pinned.tolist() == [False] * (k) + [True] * 4 + [False] * (L - k - 4)
+    # pull the plan hard through the pinned rows: without pins their slacks pay, with pins they hold
+    raw = -10.0 * (A[k:k + 4].sum(0))
+    qp = TrustRegionQP(np.eye(n), L, soft=True, eps=1e-6, max_iter=20000)
+    price = np.full(L, 1.0)
+    free = qp.solve(raw, np.where(np.isfinite(lo)[:, None], A, 0.0), lo, centre, 5.0, price)
+    held = qp.solve(raw, np.where(np.isfinite(lo)[:, None], A, 0.0), lo, centre, 5.0, price, pinned=pinned)
+    z_free, z_held = free.x[:n], held.x[:n]
+    assert (A[k:k + 4] @ z_free < lo[k:k + 4] - 1e-3).any()  # cheap slacks: the limit is broken
+    assert (A[k:k + 4] @ z_held >= lo[k:k + 4] - 1e-4).all()  # pinned: it holds
+    assert np.abs(held.x[n:][pinned]).max() <= 1e-4 and (held.x[n:][~pinned] >= -1e-6).all()
+
+
 def _random_pairs(rng, P: int, A: int):
     """Ego poses (P, 2), (P,) and agent boxes (A, P, 2), (A, P), sizes (A, 2), scattered over 16 m."""
     return (rng.uniform(-8, 8, (P, 2)), rng.uniform(-np.pi, np.pi, P), rng.uniform(-8, 8, (A, P, 2)),

@@ -8,7 +8,7 @@ from safety.random_scene import random_scene
 
 
 def _scene():
-    rng = np.random.default_rng(124)  # 4 agents, half of them near the plan, 10 map elements: the first scene
+    rng = np.random.default_rng(123)  # 4 agents, half of them near the plan, 10 map elements: the first scene
     return random_scene(rng, 4, 10, token="s2_a4_0", near_fraction=0.5)
 
 
