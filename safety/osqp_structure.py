@@ -3,7 +3,8 @@
 Variables x (n) with the quadratic objective (x - raw)^T H (x - raw); rows A x >= l over a fixed row
 capacity (dense over the n columns, so the sparsity pattern never changes), then n trust-region rows
 |x - center| <= radius. The soft problem adds a slack s >= 0 to every linearised row (A x + s >= l),
-priced linearly per solve (safety.slack_prices) plus 1e-2 s^2, or pinned at 0 (a hard row of the soft problem). Set up once, then each solve only
+priced linearly per solve (safety.slack_prices) plus 1e-2 s^2, or pinned at 0 (a hard row of the soft
+problem). Set up once, then each solve only
 updates q, l, u and A's values and warm-starts at the centre with the duals it is given, zero by default
 (the rows are packed anew each round, so the structure's own last duals belong to other rows, often of
 another scene; the caller maps a round's duals to the next one's rows, safety.row_packing.RowDuals).
