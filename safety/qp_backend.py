@@ -107,10 +107,11 @@ class QPBackend:
         return len(self._problems) + len(self._path_problems) - before
 
     def _solve_packed(self, layout: Layout, soft: bool, raw, A_z, l_rows, plan, radius, deadline: float,
-                      duals: list | None = None):
+                      duals: RowDuals | None = None):
         """Solve with only the rows that can bind within the trust region (safety.row_packing); OSQP stops
-        at `deadline` (time.perf_counter(), the time budget). `duals` (soft only): a one-element list, the
-        RowDuals of the plan's last minimum-violation round (the warm start) or None, replaced by this one's."""
+        at `deadline` (time.perf_counter(), the time budget). `duals` (soft only): the RowDuals of the
+        plan's last minimum-violation round, the warm start. Returns OSQP's result and the RowDuals for the
+        next minimum-violation round (this solve's; `duals` where it gave none; None for a hard solve)."""
         keep = binding_rows(A_z, l_rows, plan.reshape(-1), radius)
         cap = row_capacity(int(keep.sum()))
         price = self._prices.get(layout)
@@ -119,15 +120,13 @@ class QPBackend:
         A_p, l_p, price_p = pack(A_z, l_rows, price, keep, cap)
         qp = self.problem(layout, soft, cap)
         if not soft:
-            return qp.solve(raw, A_p, l_p, plan, radius, price_p, deadline)
+            return qp.solve(raw, A_p, l_p, plan, radius, price_p, deadline), None
         pinned = pack_flags(pinned_slacks(layout, A_z, l_rows, plan.reshape(-1)), keep, cap)
-        y0 = None if duals is None or duals[0] is None else duals[0].pack(keep, qp.m, qp.ns)
+        y0 = None if duals is None else duals.pack(keep, qp.m, qp.ns)
         res = qp.solve(raw, A_p, l_p, plan, radius, price_p, deadline, y0, pinned)
-        if duals is None:
-            return res
         if res.info.status_val in SOFT_OK and res.y is not None:
-            duals[0] = RowDuals.unpack(res.y, keep, qp.m)
-        return res
+            duals = RowDuals.unpack(res.y, keep, qp.m)
+        return res, duals
 
     def solve(self, prep: Prepared, cfg, start: np.ndarray | None = None) -> SolveOutput:
         """Hard-constrained rounds; once a round is infeasible, the soft (minimum-violation) problem."""
@@ -137,7 +136,7 @@ class QPBackend:
         plan = raw.copy() if start is None else np.asarray(start, np.float64).copy()
         soft, max_slack, rounds, step = False, 0.0, 0, 0.0
         feasible: list[np.ndarray] = []
-        duals = [None]  # the last minimum-violation round's RowDuals: the next one's warm start
+        duals = None  # the last minimum-violation round's RowDuals: the next one's warm start
         for it in range(1, cfg.sqp_iterations + cfg.sqp_refine_rounds + 1):
             if it > cfg.sqp_iterations and (soft or step < cfg.sqp_refine_step):
                 break  # refinement rounds follow a feasible round that still moved
@@ -151,13 +150,13 @@ class QPBackend:
             radius = np.inf if it == 1 else cfg.trust_region
             hard = False  # a row no point of the trust region satisfies: straight to minimum violation
             if not certainly_infeasible(A_z, l_rows, plan.reshape(-1), radius, cfg.osqp_eps):
-                res = self._solve_packed(layout, False, raw, A_z, l_rows, plan, radius, prep.deadline)
+                res, _ = self._solve_packed(layout, False, raw, A_z, l_rows, plan, radius, prep.deadline)
                 hard = res.info.status_val in OK_STATUS
             if not hard and (it > cfg.sqp_iterations or time.perf_counter() >= prep.deadline):
                 break  # a refinement round without a feasible point keeps the plan; so does a spent budget
             if not hard:  # this round's linearisation has no feasible point: minimum violation instead
-                res = self._solve_packed(layout, True, raw, A_z, l_rows, plan, min(radius, cfg.trust_region_soft),
-                                         prep.deadline, duals)
+                res, duals = self._solve_packed(layout, True, raw, A_z, l_rows, plan,
+                                                min(radius, cfg.trust_region_soft), prep.deadline, duals)
             soft = not hard
             status = res.info.status_val
             if status not in (SOFT_OK if soft else OK_STATUS) or res.x is None or not np.all(np.isfinite(res.x)):
