@@ -6,7 +6,7 @@ at `slack_weight`, kinematic rows KINEMATIC_PRICE times more, so a minimum-viola
 clearance before drivability. A kinematic row that holds at the round's centre keeps its slack pinned at
 0 (`pinned_slacks`): the round may not break a limit the iterate meets, and the centre, with the safety
 rows' slacks, stays a feasible point. On 90 captured minimum-violation QPs the optimum is the same to
-OSQP's accuracy (tight reference solves of both forms, the largest gaps), and ADMM needs a third fewer
+ADMM's accuracy (the six largest gaps, solved again to 1e-7: costs equal to 3-5 digits), and ADMM needs a third fewer
 iterations (403 -> 273 in the median). A pinned slack keeps its price: it no longer moves the solution,
 but it sets OSQP's cost scaling, and lower prices there cost iterations (docs/safety_filter.md).
 """
