@@ -258,7 +258,9 @@ def linearize(prep: Prepared, plan: np.ndarray, cfg, layout: Layout) -> Rows:
         allowed_ok, allowed_tan = _direction_allowed(prep, T, cfg)
         # per interval (its sub-steps together) and divider: the nearest point (T, E)
         per_all, arg_all = nearest_per_polyline(ctr, yaw, hl, hw, dv.points, _starts(prep, "dividers", dv))
-        cand = np.argsort(per_all, axis=1)[:, :Cd]  # (T, k) the nearest dividers of each interval
+        # (T, k) the nearest dividers of each interval; contiguous whether or not the slice cuts (one
+        # compiled signature, which the warm-up loads)
+        cand = np.ascontiguousarray(np.argsort(per_all, axis=1)[:, :Cd])
         divider_slots(per_all, arg_all, cand, dv.tangents, u, cfg.divider_radius + 0.5, allowed_ok, allowed_tan,
                       dir_d, dir_tan, dir_on)
 

@@ -25,6 +25,9 @@ from safety.slack_prices import SOFT_ITER_FACTOR, pinned_slacks, slack_prices
 EXTEND = 30.0  # [m] straight extension beyond the raw path's end
 HARD_EPS = 1e-4  # OSQP tolerance of the hard re-timing problem
 SOFT_RADIUS = 4.0  # [m] trust region of a minimum-violation re-timing round
+# [m] trust region of every re-timing round after the first, hard or minimum-violation (2 m before:
+# more plans ended in braking, docs/safety_filter.md)
+ROUND_RADIUS = 4.0
 
 
 def _path(plan: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -89,7 +92,7 @@ def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_
             G[2 * t:2 * t + 2, t] = tan[t]
         A_s = A_z @ G
         l_s = lo - A_z @ (z.reshape(-1) - G @ s)
-        radius = np.inf if it == 0 else 2.0
+        radius = np.inf if it == 0 else ROUND_RADIUS
         res = None
         for soft in (False, True):
             if soft and time.perf_counter() >= prep.deadline:

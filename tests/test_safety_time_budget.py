@@ -129,8 +129,10 @@ def test_candidates_that_no_longer_fit_are_dropped_and_the_message_says_so(monke
     assert r.status in (FilterStatus.FALLBACK, FilterStatus.RELAXED)
     left = int(re.search(r"the time budget \(1e\+06 ms\) left (\d+) candidates? unverified", r.message).group(1))
     assert 1 <= left <= len(out.earlier)  # every later one that is drivable
-    if r.status == FilterStatus.RELAXED:  # then the one candidate verified: one of the search's
-        assert any(np.array_equal(r.trajectory[:, :2], p) for p in (out.plan, *out.earlier))
+    if r.status == FilterStatus.RELAXED:  # then the one candidate verified (one of the search's) or the raw plan
+        raw = np.asarray(inp.plan, np.float64)
+        assert any(np.array_equal(r.trajectory[:, :2], p) for p in (raw, out.plan, *out.earlier))
+        assert r.intervened == (not np.array_equal(r.trajectory[:, :2], raw))
     assert r.margins == verify(inp, r.trajectory[:, :2], cfg).margins
 
 

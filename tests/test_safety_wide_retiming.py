@@ -32,7 +32,9 @@ def _usual_pass_only(*args, **kwargs):
 
 
 def test_the_wide_pass_finds_the_stop_the_usual_one_cannot_reach(monkeypatch):
-    inp = _scene(13)  # scene a8_13: before the wide pass, braking along the raw path (fallback)
+    # scene a8_28: without the wide pass, braking along the raw path (fallback); a8_13, the first such scene,
+    # is solved by the usual re-timing since its later rounds may move 4 m (path_speed.ROUND_RADIUS)
+    inp = _scene(28)
     r = SafetyFilter(FilterConfig()).filter(inp)
     assert r.status == FilterStatus.SOLVED
     assert _on_path(r.trajectory[:, :2], np.asarray(inp.plan)) < 1e-6  # a re-timing of the raw path
