@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from safety.linearize import Layout
+from safety.row_packing import INACTIVE
 
 KINEMATIC_PRICE = 100.0  # kinematic slack price relative to the safety rows'
 SOFT_ITER_FACTOR = 5  # the soft problem gets this many times osqp_max_iter (unfinished = still a candidate)
@@ -34,5 +35,5 @@ def pinned_slacks(layout: Layout, A: np.ndarray, lo: np.ndarray, center: np.ndar
     pinned)."""
     pinned = np.zeros(layout.linear_rows, bool)
     k = layout.safety_rows
-    pinned[k:] = (A[k:] @ center >= lo[k:]) & (lo[k:] > -1e30)
+    pinned[k:] = (A[k:] @ center >= lo[k:]) & (lo[k:] > INACTIVE)
     return pinned
