@@ -6,8 +6,9 @@ path (origin first), each at its step's distance as a chord from the one before,
 First the plain profile a_t = max(a_{t-1} - max_jerk dt, -decel) from a_0 = the ego accel,
 v_t = max(v_{t-1} + a_t dt, 0). Where that breaks the jerk limit (the step that stops cuts the deceleration
 short, and the release to a = 0 after it can jump by more than max_jerk dt), the shortest stop whose every
-jerk holds instead: a linear programme over the T accelerations (scipy's HiGHS), minimising the distance
-driven subject to v_t >= 0, a_t >= -decel and |a_t - a_{t-1}| <= max_jerk dt. Where no such profile exists
+jerk holds instead: the linear programme over the T accelerations that minimises the distance driven
+subject to v_t >= 0, a_t >= -decel and |a_t - a_{t-1}| <= max_jerk dt, solved exactly in closed form, step
+by step (~20 us; scipy's HiGHS took ~3 ms, most of it in its Python layers). Where no such profile exists
 (an ego already braking harder than the limits allow), the plain one.
 """
 
@@ -38,20 +39,32 @@ def _jerk_ok(v: np.ndarray, dt: float, speed0: float, accel0: float, max_jerk: f
 
 def _shortest_jerk_limited_stop(T: int, dt: float, speed0: float, decel: float, accel0: float,
                                 max_jerk: float) -> np.ndarray | None:
-    """(T,) [m/s] speeds of the shortest stop with every jerk (from a_0 = accel0) within max_jerk, or None."""
-    from scipy.optimize import linprog  # scipy is a core dependency; imported where used
+    """(T,) [m/s] speeds of the shortest stop with every jerk (from a_0 = accel0) within max_jerk, or None
+    where no profile keeps v_t >= 0, a_t >= -decel and |a_t - a_{t-1}| <= max_jerk dt (t = 1..T).
 
-    L = np.tril(np.ones((T, T))) * dt  # v = speed0 + L a
+    The linear programme min sum_t v_t over those constraints, solved exactly step by step: each step takes
+    the lowest acceleration from which the steps left can still keep v >= 0. From (v, a) with R steps left
+    the best they can do is release at full jerk, a + k J (J = max_jerk dt, k = 1..R), so v stays >= 0
+    exactly where v + dt sum_{k <= m} (a + k J) >= 0 for every m = 0..R: after this step's speed
+    v = v_prev + dt a, a >= r_m = -(v_prev / dt + J m (m + 1) / 2) / (m + 1) for every m. The lowest such
+    acceleration within [max(a_prev - J, -decel), a_prev + J] gives the lowest speed at every step of every
+    feasible profile (an exchange argument: where another profile brakes harder at some step, this one is
+    on a bound there and releases at full jerk to v = 0, above which the other stays), hence the
+    programme's one optimum; tests/test_safety_fallback.py checks it against scipy's HiGHS."""
     J = max_jerk * dt
-    D = np.eye(T) - np.eye(T, k=-1)  # (D a)_t = a_t - a_{t-1}; the first row reads a_1 (a_0 moves to the bound)
-    e0 = np.zeros(T)
-    e0[0] = accel0
-    A_ub = np.vstack([-L, D, -D])
-    b_ub = np.concatenate([np.full(T, speed0), J + e0, J - e0])
-    res = linprog(L.sum(0), A_ub=A_ub, b_ub=b_ub, bounds=[(-decel, None)] * T, method="highs")
-    if res.status != 0:
-        return None
-    return np.maximum(speed0 + L @ res.x, 0.0)
+    v, a = float(speed0), float(accel0)
+    out = np.empty(T)
+    for t in range(T):
+        m = np.arange(T - t, dtype=np.float64)  # the steps left after this one, 0..R
+        need = float(np.max(-(v / dt + J * m * (m + 1.0) / 2.0) / (m + 1.0)))
+        lo, hi = max(a - J, -decel), a + J
+        a = max(lo, need)
+        if a > hi + 1e-12 * max(1.0, abs(hi)):
+            return None  # braking harder than the limits allow, or too close to a stop to release in time
+        a = min(a, hi)
+        v = v + a * dt
+        out[t] = v
+    return np.maximum(out, 0.0)
 
 
 def braking_plan(plan: np.ndarray, dt: float, speed0: float, decel: float, accel0: float = 0.0,
@@ -120,8 +133,3 @@ def _chord_walk(path: np.ndarray, steps: np.ndarray) -> np.ndarray:
                 px, py = pts[-1]
         out[t] = px, py
     return out
-
-
-def warm_up() -> None:
-    """Load the linear-programme solver (the first scipy.optimize import takes ~0.5 s) outside timed plans."""
-    _shortest_jerk_limited_stop(2, 0.5, 1.0, 6.0, 0.0, 10.0)

@@ -32,7 +32,6 @@ from safety.backend import BACKENDS, Backend, make_backend
 from safety.check import Verification, verify
 from safety.config import FilterConfig
 from safety.fallback import braking_plan
-from safety.fallback import warm_up as fallback_warm_up
 from safety.input import FilterInput
 from safety.kinematics import kinematic_excess, kinematic_violations
 from safety.poses import trajectory
@@ -94,7 +93,7 @@ class SafetyFilter:
         undrivable: list[np.ndarray] = []
         defer = cfg.kinematics and raw_v.kinematics_ok
         raw_collides = self._collides(raw_v)
-        # under a time budget the braking profile (0.1-4 ms) is made first, so that only verifications
+        # under a time budget the braking profile (0.1-0.5 ms) is made first, so that only verifications
         # remain once the search ends (safety.time_budget); without one it is made only where needed
         brake = self._braking(inp, raw) if budget.limited else None
         searched, cut = False, False  # the search ran; it was cut short by the budget
@@ -245,7 +244,6 @@ class SafetyFilter:
                 self.filter(random_scene(rng, n_agents, 20, T=T, dt=dt, token="warm-up", near_fraction=near))
         finally:
             self.config = config
-        fallback_warm_up()  # the braking profile's linear programme (safety.fallback), where a stop needs it
         if (self.config.time_budget_ms > 0 or self.config.nlp_compile) and hasattr(self.backend, "build_all"):
             # no structure is built inside a plan's budget (QP ~0.5 s, NLP ~3 s) or compiled inside a plan's time (the
             # first time per horizon ~150 s; later, from the cache, ~2.3 s)

@@ -88,3 +88,37 @@ def test_braking_along_a_curve_is_drivable():
         if not _jerk_ok(speeds, 0.5, v0, a0, CFG.max_jerk):
             speeds = _shortest_jerk_limited_stop(6, 0.5, v0, CFG.fallback_decel, a0, CFG.max_jerk)
         assert np.allclose(chords, speeds * 0.5, atol=1e-6)
+
+
+def _stop_by_linprog(T, dt, speed0, decel, accel0, max_jerk):
+    """The shortest jerk-limited stop as the linear programme over the T accelerations, by scipy's HiGHS
+    (the reference): min sum_t v_t, v = speed0 + L a >= 0, a >= -decel, |a_t - a_{t-1}| <= max_jerk dt."""
+    from scipy.optimize import linprog
+
+    L = np.tril(np.ones((T, T))) * dt
+    J = max_jerk * dt
+    D = np.eye(T) - np.eye(T, k=-1)
+    e0 = np.zeros(T)
+    e0[0] = accel0
+    res = linprog(L.sum(0), A_ub=np.vstack([-L, D, -D]), b_ub=np.concatenate([np.full(T, speed0), J + e0, J - e0]),
+                  bounds=[(-decel, None)] * T, method="highs")
+    return None if res.status != 0 else np.maximum(speed0 + L @ res.x, 0.0)
+
+
+def test_shortest_stop_is_the_linear_programmes_optimum():
+    """2,000 random stops (horizons 1-12 steps of 0.1-1 s, speeds 0-25 m/s, accels -10..4 m/s^2, decel 2-9
+    m/s^2, jerk 1-25 m/s^3): the closed form finds a profile exactly where HiGHS does, and the same one."""
+    rng = np.random.default_rng(1)
+    infeasible = 0
+    for _ in range(2000):
+        T, dt = int(rng.integers(1, 13)), float(rng.choice([0.1, 0.25, 0.5, 1.0]))
+        v0 = float(rng.uniform(0.0, 25.0) if rng.random() > 0.1 else rng.uniform(0.0, 0.5))
+        args = (T, dt, v0, float(rng.uniform(2.0, 9.0)), float(rng.uniform(-10.0, 4.0)), float(rng.uniform(1.0, 25.0)))
+        got, want = _shortest_jerk_limited_stop(*args), _stop_by_linprog(*args)
+        assert (got is None) == (want is None), args
+        if got is None:
+            infeasible += 1
+            continue
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9, err_msg=str(args))
+        assert _jerk_ok(got, dt, args[2], args[4], args[5])
+    assert 100 < infeasible < 1000  # both kinds of start were drawn
