@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 from safety.infeasibility import certainly_infeasible
-from safety.linearize import Layout, linearize
+from safety.linearize import Layout
 from safety.objective import step_cost_matrix
 from safety.osqp_structure import SOLVED, UNFINISHED, TrustRegionQP
 from safety.prepare import Prepared
@@ -71,7 +71,8 @@ def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_
     """Plans on the raw path, latest round first, and whether the first round's minimum-violation solve
     ended on its trust region `first_soft_radius` [m] (later ones: SOFT_RADIUS), where a wider one could do
     better (from speed, a stop is farther than SOFT_RADIUS along the path; a solve that ends inside it is
-    the wider one's too: the problem is convex). `rows_fn(prep, plan, rows, layout, cfg) -> (A_z, l)`."""
+    the wider one's too: the problem is convex). `rows_fn(prep, plan, layout, cfg) -> (A_z, l)`: the rows
+    linearised around `plan` (safety.qp_backend.round_rows; not written to here)."""
     raw = np.asarray(prep.inp.plan, np.float64)
     T = len(raw)
     pts, s_path = _path(raw)
@@ -85,8 +86,7 @@ def retime_along_path(prep: Prepared, cfg, layout: Layout, problems: dict, rows_
         if it and time.perf_counter() >= prep.deadline:
             break  # the time budget is spent (cfg.time_budget_ms)
         z, tan = _at(pts, s_path, s)
-        rows = linearize(prep, z, cfg, layout)
-        A_z, lo = rows_fn(prep, z, rows, layout, cfg)
+        A_z, lo = rows_fn(prep, z, layout, cfg)
         G = np.zeros((2 * T, T))
         for t in range(T):
             G[2 * t:2 * t + 2, t] = tan[t]

@@ -68,6 +68,22 @@ def constraint_rows(prep: Prepared, plan: np.ndarray, rows: Rows, layout: Layout
     return A, np.concatenate([l_sep, l_dir, l_kin])
 
 
+def round_rows(prep: Prepared, plan: np.ndarray, layout: Layout, cfg) -> tuple[np.ndarray, np.ndarray]:
+    """A round's rows around `plan` (T, 2): A_z (m, 2T) and l (m,), linearised anew; at the raw plan itself
+    (bit for bit) once per scene, since the first 2-D round and the re-timing's first round (whose path
+    at the raw timing is the raw plan) both start there. The arrays are shared: callers must not write
+    to them."""
+    raw = np.asarray(prep.inp.plan, np.float64)
+    at_raw = plan.shape == raw.shape and np.array_equal(plan, raw)
+    key = ("raw_rows", layout)
+    if at_raw and key in prep.cache:
+        return prep.cache[key]
+    out = constraint_rows(prep, plan, linearize(prep, plan, cfg, layout), layout, cfg)
+    if at_raw:
+        prep.cache[key] = out
+    return out
+
+
 def qp_problem(layout: Layout, cfg, soft: bool, rows: int | None = None) -> TrustRegionQP:
     """The OSQP structure of a round over the 2T positions: `rows` linearised rows (default every row of
     the layout: separation, direction cones, kinematics), hard or soft."""
@@ -142,8 +158,7 @@ class QPBackend:
                 break  # refinement rounds follow a feasible round that still moved
             if it > 1 and time.perf_counter() >= prep.deadline:
                 break  # the time budget is spent (cfg.time_budget_ms): no new round
-            rows = linearize(prep, plan, cfg, layout)
-            A_z, l_rows = constraint_rows(prep, plan, rows, layout, cfg)
+            A_z, l_rows = round_rows(prep, plan, layout, cfg)
             # the first round may move anywhere (braking for a stopped car is a large correction); later
             # rounds, and every minimum-violation round, stay within the trust region where the
             # linearisation holds
@@ -177,11 +192,11 @@ class QPBackend:
         more = None
         if (soft or not feasible) and time.perf_counter() < prep.deadline:
             # the 2-D rounds ended without a feasible point: also re-time the raw path
-            retimed, capped = retime_along_path(prep, cfg, layout, self._path_problems, constraint_rows)
+            retimed, capped = retime_along_path(prep, cfg, layout, self._path_problems, round_rows)
             earlier = retimed + earlier
             if capped:  # on demand, the re-timing whose first minimum-violation solve may go anywhere
                 def more() -> tuple[np.ndarray, ...]:
-                    return tuple(retime_along_path(prep, cfg, layout, self._path_problems, constraint_rows,
+                    return tuple(retime_along_path(prep, cfg, layout, self._path_problems, round_rows,
                                                    first_soft_radius=np.inf)[0])
         return SolveOutput(plan, rounds, max_slack, True, "minimum-violation (soft) round" if soft else "",
                            tuple(earlier), more)
