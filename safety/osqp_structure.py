@@ -69,6 +69,14 @@ class TrustRegionQP:
         self._zero_q, self._Px = np.zeros(n + ns), self.P.data.copy()  # see the data scaling above
         self._rho_changed = False
         self._time_limited = False  # OSQP's time limit is set (a deadline); put back before a solve without one
+        # a solve's vectors and A's values, refilled in place (OSQP copies what it is given): A in CSC order,
+        # column by column: a position column holds the linearised rows' coefficients, then its
+        # trust-region unit row; the slack columns' ones, the slack bounds' 0 and the rows' +inf stay
+        self._q, self._x0, self._y0 = np.zeros(n + ns), np.zeros(n + ns), np.zeros(m + ns)
+        self._lo, self._u = np.zeros(m + ns), np.full(m + ns, np.inf)
+        self._Ax = np.ones(m * n + 2 * ns)
+        self._Ax_pos = self._Ax[:m * n].reshape(n, m)
+        self._Ax_pos[:, rows:] = np.eye(n)
 
     def solve(self, raw: np.ndarray, A_rows: np.ndarray, l_rows: np.ndarray, center: np.ndarray | None = None,
               radius: float = np.inf, price: np.ndarray | None = None, deadline: float = math.inf,
@@ -79,23 +87,24 @@ class TrustRegionQP:
         `duals` (m + ns,): OSQP's dual warm start in its row order (linearised rows, trust region, slack
         bounds; default zero). `pinned` (m_lin,) bool, soft only: rows whose slack is held at 0 (hard rows
         of the soft problem, safety.slack_prices.pinned_slacks)."""
-        q = -2.0 * self.H @ np.asarray(raw).reshape(-1)
+        if self.soft and price is None:
+            raise ValueError("the soft problem needs the slack price of every row")
+        n, k, m = self.n, self.m_lin, self.m
         r = min(radius, INF)
-        c = np.zeros(self.n) if center is None else np.asarray(center).reshape(-1)
-        lo = np.concatenate([np.maximum(l_rows, -INF), c - r])
-        u = np.concatenate([np.full(self.m_lin, np.inf), c + r])
-        Ax = np.vstack([A_rows, np.eye(self.n)]).T.reshape(-1)  # CSC order: column by column
+        c = np.zeros(n) if center is None else np.asarray(center).reshape(-1)
+        q, lo, u, x0 = self._q, self._lo, self._u, self._x0
+        q[:n] = -2.0 * self.H @ np.asarray(raw).reshape(-1)
+        np.maximum(l_rows, -INF, out=lo[:k])
+        lo[k:m] = c - r
+        u[k:m] = c + r
+        self._Ax_pos[:, :k] = A_rows.T
         if self.soft:
-            if price is None:
-                raise ValueError("the soft problem needs the slack price of every row")
-            q = np.concatenate([q, price])
-            lo = np.concatenate([lo, np.zeros(self.ns)])
-            u = np.concatenate([u, np.full(self.ns, np.inf) if pinned is None else np.where(pinned, 0.0, np.inf)])
-            Ax = np.concatenate([Ax, np.ones(2 * self.ns)])
-        self.solver.update(q=self._zero_q, Ax=Ax, Px=self._Px)  # the scaling from exact numbers only
-        self.solver.update(q=q, l=lo, u=u, Ax=Ax)
-        y = np.zeros(self.m + self.ns) if duals is None else duals
-        self.solver.warm_start(x=np.concatenate([c, np.zeros(self.ns)]), y=y)
+            q[n:] = price
+            u[m:] = np.inf if pinned is None else np.where(pinned, 0.0, np.inf)
+        self.solver.update(q=self._zero_q, Ax=self._Ax, Px=self._Px)  # the scaling from exact numbers only
+        self.solver.update(q=q, l=lo, u=u, Ax=self._Ax)
+        x0[:n] = c
+        self.solver.warm_start(x=x0, y=self._y0 if duals is None else duals)
         if self._rho_changed:
             self.solver.update_settings(rho=self._rho0)
         if deadline < math.inf or self._time_limited:
