@@ -8,7 +8,7 @@ v_t = max(v_{t-1} + a_t dt, 0). Where that breaks the jerk limit (the step that 
 short, and the release to a = 0 after it can jump by more than max_jerk dt), the shortest stop whose every
 jerk holds instead: the linear programme over the T accelerations that minimises the distance driven
 subject to v_t >= 0, a_t >= -decel and |a_t - a_{t-1}| <= max_jerk dt, solved exactly in closed form, step
-by step (~20 us; scipy's HiGHS took ~3 ms, most of it in its Python layers). Where no such profile exists
+by step (~0.1 ms for 6 steps; scipy's HiGHS took ~3 ms, most of it in its Python layers). Where no such profile exists
 (an ego already braking harder than the limits allow), the plain one.
 """
 
