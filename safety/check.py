@@ -183,8 +183,9 @@ def _line(points: np.ndarray):
 
 
 def _class_points(inp, label: int, cfg) -> list[np.ndarray]:
-    return [np.asarray(p, np.float64) for p, lab, s in zip(inp.map_points, inp.map_labels, inp.map_scores, strict=True)
-            if lab == label and s >= cfg.map_score_threshold]
+    """The points of the scene's polylines of a class with a score at or above the threshold, in order."""
+    keep = (np.asarray(inp.map_labels) == label) & (np.asarray(inp.map_scores, np.float64) >= cfg.map_score_threshold)
+    return [np.asarray(inp.map_points[i], np.float64) for i in np.flatnonzero(keep).tolist()]
 
 
 def _polyline_geometry(poly: Polylines, i: int):

@@ -152,11 +152,12 @@ def make_polylines(points: list[np.ndarray]) -> Polylines:
     if L == 0:
         z = np.zeros((0, 2))
         return Polylines(z, z, np.zeros(0, int), np.zeros(0, int), np.zeros(0), np.zeros(0), np.zeros((0, 4)))
-    arrs = [np.asarray(p, np.float64).reshape(-1, 2) for p in points]
-    count = np.array([len(p) for p in arrs], np.int64)
-    if (count == 0).any():
-        raise ValueError(f"polyline {int(np.argmin(count))} has no points")
-    a, b, line, first, s0, seg, bounds = _segments_kernel(np.concatenate(arrs), count, DEGENERATE)
+    arrs = [p if type(p) is np.ndarray and p.dtype == np.float64 and p.ndim == 2 and p.shape[1] == 2
+            else np.asarray(p, np.float64).reshape(-1, 2) for p in points]  # most are (N_i, 2) already
+    lens = [len(p) for p in arrs]
+    if 0 in lens:
+        raise ValueError(f"polyline {lens.index(0)} has no points")
+    a, b, line, first, s0, seg, bounds = _segments_kernel(np.concatenate(arrs), np.array(lens, np.int64), DEGENERATE)
     return Polylines(a, b, line, first, s0, np.add.reduceat(seg, first), bounds)
 
 

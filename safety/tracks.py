@@ -104,10 +104,24 @@ def agent_tracks(inp: FilterInput, cfg) -> Tracks:
                                   float(cfg.mode_prob_threshold), float(cfg.static_motion), int(T)))
 
 
-def interpolate(tracks: Tracks, substeps: int) -> tuple[np.ndarray, np.ndarray]:
-    """Track poses at the sub-steps of every interval: centres (A, T, S, 2) [m], yaws (A, T, S) [rad]."""
-    prev, nxt = tracks.centers[:, :-1], tracks.centers[:, 1:]
-    alpha = np.arange(1, substeps + 1) / substeps
-    pos = prev[:, :, None, :] + alpha[None, None, :, None] * (nxt - prev)[:, :, None, :]
-    yaw = np.repeat(tracks.yaws[:, 1:, None], substeps, axis=2)
+@njit(cache=True)
+def _interpolate_kernel(centers, yaws, substeps):  # pragma: no cover (compiled)
+    """numpy's arithmetic: alpha = k / S (k = 1..S), pos = prev + alpha * (next - prev); yaw = next's."""
+    A, T = yaws.shape[0], yaws.shape[1] - 1
+    pos = np.empty((A, T, substeps, 2))
+    yaw = np.empty((A, T, substeps))
+    for a in range(A):
+        for t in range(T):
+            for k in range(substeps):
+                alpha = (k + 1) / substeps
+                for c in range(2):
+                    pos[a, t, k, c] = centers[a, t, c] + alpha * (centers[a, t + 1, c] - centers[a, t, c])
+                yaw[a, t, k] = yaws[a, t + 1]
     return pos, yaw
+
+
+def interpolate(tracks: Tracks, substeps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Track poses at the sub-steps of every interval: centres (A, T, S, 2) [m], yaws (A, T, S) [rad]
+    (one compiled pass: it runs once per verified scene)."""
+    return _interpolate_kernel(np.ascontiguousarray(tracks.centers, np.float64),
+                               np.ascontiguousarray(tracks.yaws, np.float64), int(substeps))

@@ -1,5 +1,5 @@
 """The compiled passes of the verifier's per-plan bulk equal the numpy code they replaced, bit for bit:
-the divider heading pairs, the agent tracks, the headings, sub-step poses and kinematic extremes of a plan,
+the divider heading pairs, the agent tracks and their sub-step poses, the headings, sub-step poses and kinematic extremes of a plan,
 repeated points, the input checks; the box-to-polyline distance with a cutoff equals it without one below
 the cutoff; and the verifier's shapely calls at shapely's compiled layer (safety.geos) give the public
 functions' geometries and numbers."""
@@ -25,7 +25,7 @@ from safety.polyline_distance import (
 )
 from safety.poses import STATIONARY, headings, substep_poses, wrap_angle
 from safety.random_scene import random_scene
-from safety.tracks import agent_tracks
+from safety.tracks import Tracks, agent_tracks, interpolate
 from safety.validate import validate_input
 
 
@@ -181,6 +181,35 @@ def test_substep_poses_equal_numpy():
             assert a.shape == b.shape and a.tobytes() == b.tobytes()
     with pytest.raises(ValueError, match="2 headings for 3 waypoints"):  # the compiled loop reads no further
         substep_poses(np.zeros((3, 2)), np.zeros(2), 2)
+
+
+def test_track_substeps_equal_numpy():
+    rng = np.random.default_rng(14)
+    for _ in range(300):
+        A, T, S = int(rng.integers(0, 40)), int(rng.integers(1, 30)), int(rng.integers(1, 7))
+        centers = rng.normal(0.0, 30.0, (A, T + 1, 2)) * 10.0 ** rng.uniform(-3, 2)
+        yaws = rng.normal(size=(A, T + 1))
+        tracks = Tracks(centers, yaws, np.ones((A, 2)), np.arange(A), np.ones(A))
+        prev, nxt = centers[:, :-1], centers[:, 1:]
+        alpha = np.arange(1, S + 1) / S
+        ref = (prev[:, :, None, :] + alpha[None, None, :, None] * (nxt - prev)[:, :, None, :],
+               np.repeat(yaws[:, 1:, None], S, axis=2))
+        for a, b in zip(interpolate(tracks, S), ref, strict=True):
+            assert a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
+def test_polylines_of_mixed_point_arrays_equal_float_arrays():
+    rng = np.random.default_rng(15)
+    pts = [np.cumsum(rng.normal(size=(int(rng.integers(1, 9)), 2)), 0) for _ in range(20)]
+    ref = make_polylines(pts)
+    # lists and flat pairs take the general path, a Fortran-ordered array the fast one: the same segments
+    mixed = [p.tolist() if k % 4 == 0 else p.reshape(-1) if k % 4 == 1 else np.asfortranarray(p) if k % 4 == 2
+             else p for k, p in enumerate(pts)]
+    got = make_polylines(mixed)
+    for f in dataclasses.fields(ref):
+        assert np.array_equal(getattr(got, f.name), getattr(ref, f.name)), f.name
+    with pytest.raises(ValueError, match="polyline 1 has no points"):
+        make_polylines([pts[0], np.zeros((0, 2))])
 
 
 def test_drop_repeats_equal_numpy():
