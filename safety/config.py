@@ -72,7 +72,7 @@ class FilterConfig:
     prefilter_distance: float = 3.0  # [m] beyond the thresholds: farther agents / map elements are dropped
     trust_region: float = 1.0  # [m] per coordinate and round after the first (QP)
     # [m] per coordinate in a minimum-violation round (QP): small steps keep those rounds near the raw plan
-    # and cheap (2.0 before: 12% more CPU, fewer real plans solved; docs/safety_filter.md)
+    # and cheap (2.0 before: 12% more CPU, fewer real plans solved; docs/safety_filter_latency.md)
     trust_region_soft: float = 0.5
     resample_spacing: float = 0.5  # [m] map polylines resampled to this spacing for the solver
     solver_buffer: float = 0.04  # [m] (and [rad]) added to every threshold inside the solver

@@ -3,7 +3,7 @@
 IPOPT spends about a quarter of its time in CasADi's evaluation of the problem's functions (the
 objective, constraints and their derivatives) in its SX virtual machine. CasADi can write the same
 functions as C; compiled (gcc -O1) they are evaluated ~30% faster, with the same arithmetic (IPOPT takes
-the same iterations to the same objective on replayed calls; docs/safety_filter.md). Compiling one
+the same iterations to the same objective on replayed calls; docs/safety_filter_latency.md). Compiling one
 structure takes 10-60 s, so each shared library is cached under a name that is the hash of the problem
 (CasADi's serialisation of its expression graph, which holds every number the structure was built with),
 CasADi's version, the compiler and its flags: a process loads what an earlier one compiled. (The

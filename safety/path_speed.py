@@ -26,7 +26,7 @@ EXTEND = 30.0  # [m] straight extension beyond the raw path's end
 HARD_EPS = 1e-4  # OSQP tolerance of the hard re-timing problem
 SOFT_RADIUS = 4.0  # [m] trust region of a minimum-violation re-timing round
 # [m] trust region of every re-timing round after the first, hard or minimum-violation (2 m before:
-# more plans ended in braking, docs/safety_filter.md)
+# more plans ended in braking, docs/safety_filter_latency.md)
 ROUND_RADIUS = 4.0
 
 

@@ -8,7 +8,7 @@ clearance before drivability. A kinematic row that holds at the round's centre k
 rows' slacks, stays a feasible point. On 90 captured minimum-violation QPs the optimum is the same to
 ADMM's accuracy (the six largest gaps, solved again to 1e-7: costs equal to 3-5 digits), and ADMM needs a third fewer
 iterations (403 -> 273 in the median). A pinned slack keeps its price: it no longer moves the solution,
-but it sets OSQP's cost scaling, and lower prices there cost iterations (docs/safety_filter.md).
+but it sets OSQP's cost scaling, and lower prices there cost iterations (docs/safety_filter_latency.md).
 """
 
 from __future__ import annotations
