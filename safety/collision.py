@@ -92,7 +92,9 @@ def pair_clearances(ego_centers, ego_yaws, ego_sizes, agent_centers, agent_yaws,
     ego_centers = np.asarray(ego_centers, np.float64)
     out = list(box_signed_distances(ego_centers, ego_yaws, ego_sizes, agent_centers, agent_yaws, agent_sizes))
     for values, size, threshold in zip(out, ego_sizes, thresholds, strict=True):
-        close = np.abs(values - threshold) <= CONFIRM_BAND  # finite values: an infinite threshold decides nothing
+        if isinstance(threshold, float) and math.isinf(threshold):
+            continue  # an infinite threshold decides nothing (the values are finite)
+        close = np.abs(values - threshold) <= CONFIRM_BAND
         if close.any():
             _fcl_pairs(zip(*np.nonzero(close), strict=True), ego_centers, ego_yaws, size, agent_centers,
                        agent_yaws, agent_sizes, values)
@@ -117,7 +119,7 @@ def min_clearances(ego_centers, ego_yaws, ego_sizes, agent_centers, agent_yaws, 
         if values.size == 0:
             out.append((values, np.inf))
             continue
-        a, p = np.unravel_index(int(np.argmin(values)), values.shape)
+        a, p = divmod(int(values.argmin()), values.shape[1])  # the first smallest, as np.unravel_index
         if values[a, p] <= below:
             _fcl_pairs([(a, p)], ego_centers, ego_yaws, size, agent_centers, agent_yaws, agent_sizes, values)
         out.append((values, float(values.min())))

@@ -19,12 +19,6 @@ def wrap_angle(a: np.ndarray) -> np.ndarray:
     return np.pi - np.mod(np.pi - np.asarray(a, np.float64), 2 * np.pi)
 
 
-def segments(plan: np.ndarray) -> np.ndarray:
-    """(T, 2) [m] p_t - p_{t-1}, with p_0 the origin."""
-    plan = np.asarray(plan, np.float64)
-    return np.diff(np.vstack([np.zeros((1, 2)), plan]), axis=0)
-
-
 @njit(cache=True)
 def _headings_kernel(plan, yaw0, stationary):  # pragma: no cover (compiled)
     T = plan.shape[0]
@@ -44,11 +38,28 @@ def headings(plan: np.ndarray, yaw0: float = 0.0) -> np.ndarray:
     return _headings_kernel(np.ascontiguousarray(plan, np.float64).reshape(-1, 2), float(yaw0), STATIONARY)
 
 
+@njit(cache=True)
+def _trajectory_kernel(plan, stationary):  # pragma: no cover (compiled)
+    """(T, 4): the positions, `_headings_kernel`'s headings and the segment lengths (numpy's norm of two:
+    sqrt(dx^2 + dy^2)); the caller divides the last column by dt."""
+    T = plan.shape[0]
+    out = np.empty((T, 4))
+    yaw = _headings_kernel(plan, 0.0, stationary)
+    px, py = 0.0, 0.0
+    for t in range(T):
+        dx, dy = plan[t, 0] - px, plan[t, 1] - py
+        out[t, 0], out[t, 1], out[t, 2], out[t, 3] = plan[t, 0], plan[t, 1], yaw[t], np.sqrt(dx * dx + dy * dy)
+        px, py = plan[t, 0], plan[t, 1]
+    return out
+
+
 def trajectory(plan: np.ndarray, dt: float) -> np.ndarray:
-    """(T, 4) x [m], y [m], yaw [rad], speed [m/s] of a plan, exactly its own positions."""
+    """(T, 4) x [m], y [m], yaw [rad], speed [m/s] of a plan, exactly its own positions (one compiled pass;
+    the division by dt in numpy, so that a zero dt gives infinite speeds rather than an error)."""
     plan = np.asarray(plan, np.float64)
-    speed = np.linalg.norm(segments(plan), axis=1) / dt
-    return np.column_stack([plan, headings(plan), speed])
+    out = _trajectory_kernel(np.ascontiguousarray(plan).reshape(-1, 2), STATIONARY)
+    out[:, 3] /= dt
+    return out
 
 
 @njit(cache=True)

@@ -1,5 +1,5 @@
 """The compiled passes of the verifier's per-plan bulk equal the numpy code they replaced, bit for bit:
-the divider heading pairs, the agent tracks and their sub-step poses, the headings, sub-step poses and kinematic extremes of a plan,
+the divider heading pairs, the agent tracks and their sub-step poses, a plan's trajectory, the headings, sub-step poses and kinematic extremes of a plan,
 repeated points, the input checks; the box-to-polyline distance with a cutoff equals it without one below
 the cutoff; and the verifier's shapely calls at shapely's compiled layer (safety.geos) give the public
 functions' geometries and numbers."""
@@ -23,7 +23,7 @@ from safety.polyline_distance import (
     local_direction,
     make_polylines,
 )
-from safety.poses import STATIONARY, headings, substep_poses, wrap_angle
+from safety.poses import STATIONARY, headings, substep_poses, trajectory, wrap_angle
 from safety.random_scene import random_scene
 from safety.tracks import Tracks, agent_tracks, interpolate
 from safety.validate import validate_input
@@ -210,6 +210,23 @@ def test_polylines_of_mixed_point_arrays_equal_float_arrays():
         assert np.array_equal(getattr(got, f.name), getattr(ref, f.name)), f.name
     with pytest.raises(ValueError, match="polyline 1 has no points"):
         make_polylines([pts[0], np.zeros((0, 2))])
+
+
+def test_trajectory_equals_numpy():
+    rng = np.random.default_rng(16)
+    for i in range(1000):
+        T = int(rng.integers(0, 40))
+        plan = np.cumsum(rng.normal(0.0, 3.0, (T, 2)), 0) * 10.0 ** rng.uniform(-3, 3)
+        if i % 7 == 0 and T:
+            plan[rng.integers(T)] = np.nan  # the invalid-input path returns the raw plan's trajectory too
+        if i % 5 == 0 and T > 1:
+            plan[1] = plan[0]  # a stop: the heading is held
+        dt = (0.5, 0.1, 1e-3, 3.0, 0.0)[i % 5]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            segments = np.diff(np.vstack([np.zeros((1, 2)), plan]), axis=0)  # p_t - p_(t-1), p_0 the origin
+            ref = np.column_stack([plan, headings(plan), np.linalg.norm(segments, axis=1) / dt])
+            got = trajectory(plan, dt)
+        assert got.shape == ref.shape and got.tobytes() == ref.tobytes()
 
 
 def test_drop_repeats_equal_numpy():
