@@ -35,6 +35,16 @@ def _scan(values, lo, hi):  # pragma: no cover (compiled)
     return finite, largest, within
 
 
+def _shape_ok(got: tuple, want: tuple) -> bool:
+    """`got` has `want`'s length and its size on every axis where `want` names one (None: any)."""
+    if len(got) != len(want):
+        return False
+    for a, s in zip(got, want, strict=True):
+        if s is not None and a != s:
+            return False
+    return True
+
+
 def _array(value, name: str, shape: tuple, lo: float = -np.inf, hi: float = np.inf
            ) -> tuple[np.ndarray | None, str | None, float, bool]:
     """Float array with the given shape (None = any size on that axis), or an error message; with its
@@ -43,7 +53,7 @@ def _array(value, name: str, shape: tuple, lo: float = -np.inf, hi: float = np.i
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
         return None, f"{name}: not a numeric array", 0.0, False
-    if arr.ndim != len(shape) or any(s is not None and a != s for a, s in zip(arr.shape, shape, strict=True)):
+    if not _shape_ok(arr.shape, shape):
         want = "(" + ", ".join("*" if s is None else str(s) for s in shape) + ")"
         return None, f"{name}: shape {arr.shape}, expected {want}", 0.0, False
     finite, largest, within = _scan(arr.reshape(-1), lo, hi)
@@ -164,8 +174,14 @@ def validate_input(inp: FilterInput) -> str | None:
     labels = np.asarray(inp.map_labels)
     if labels.shape != (M,):
         return f"map.label: {labels.shape[0] if labels.ndim else 'no'} labels for {M} map elements"
-    numeric = labels.dtype.kind in "iuf"  # a numeric check is several times cheaper than np.isin
-    if M and not (((labels == 0) | (labels == 1) | (labels == 2)).all() if numeric else np.isin(labels, (0, 1, 2)).all()):
+    # integer labels by their range, other numbers by comparison (several times cheaper than np.isin)
+    if labels.dtype.kind in "iu":
+        bad = bool(M) and not (labels.min() >= 0 and labels.max() <= 2)
+    elif labels.dtype.kind == "f":
+        bad = bool(M) and not ((labels == 0) | (labels == 1) | (labels == 2)).all()
+    else:
+        bad = bool(M) and not np.isin(labels, (0, 1, 2)).all()
+    if bad:
         return "map.label: must be divider (0), ped_crossing (1) or boundary (2)"
     mscores, msg, _, within = _array(inp.map_scores, "map.score", (M,), 0.0, 1.0)
     if msg:

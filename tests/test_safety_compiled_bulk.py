@@ -156,7 +156,13 @@ def test_input_checks_name_the_first_bad_field():
         "map[2].points: degenerate": R(base, map_points=base.map_points[:2] + (np.zeros((5, 2)),) + base.map_points[3:]),
         "map[0].points: coordinate beyond": R(base, map_points=(base.map_points[0] + 2000.0,) + base.map_points[1:]),
         "ego.speed: NaN": R(base, ego=EgoState(speed=float("nan"))),
+        "map.label: must be": R(base, map_labels=np.where(np.arange(6) == 4, 3, base.map_labels)),
     }
+    M = len(base.map_labels)
+    for bad in (np.full(M, -1), np.full(M, 1.5), np.full(M, "divider"), np.array([0] * (M - 1) + [7], np.uint8)):
+        assert validate_input(R(base, map_labels=bad)).startswith("map.label: must be"), bad
+    for good in (base.map_labels.astype(np.float32), np.array(list(base.map_labels), object), base.map_labels.astype(np.uint8)):
+        assert validate_input(R(base, map_labels=good)) is None, good.dtype
     for start, inp in cases.items():
         msg = validate_input(inp)
         assert msg is not None and msg.startswith(start), (start, msg)
