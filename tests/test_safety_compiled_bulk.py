@@ -1,6 +1,6 @@
 """The compiled passes of the verifier's per-plan bulk equal the numpy code they replaced, bit for bit:
-the divider heading pairs, the agent tracks and their sub-step poses, a plan's trajectory, the headings, sub-step poses and kinematic extremes of a plan,
-repeated points, the input checks; the box-to-polyline distance with a cutoff equals it without one below
+the divider heading pairs, the agent tracks and their sub-step poses, a plan's trajectory, the headings,
+sub-step poses and kinematic extremes of a plan, repeated points, the input checks; the box-to-polyline distance with a cutoff equals it without one below
 the cutoff; and the verifier's shapely calls at shapely's compiled layer (safety.geos) give the public
 functions' geometries and numbers."""
 
@@ -161,7 +161,8 @@ def test_input_checks_name_the_first_bad_field():
     M = len(base.map_labels)
     for bad in (np.full(M, -1), np.full(M, 1.5), np.full(M, "divider"), np.array([0] * (M - 1) + [7], np.uint8)):
         assert validate_input(R(base, map_labels=bad)).startswith("map.label: must be"), bad
-    for good in (base.map_labels.astype(np.float32), np.array(list(base.map_labels), object), base.map_labels.astype(np.uint8)):
+    for good in (base.map_labels.astype(np.float32), np.array(list(base.map_labels), object),
+                 base.map_labels.astype(np.uint8)):
         assert validate_input(R(base, map_labels=good)) is None, good.dtype
     for start, inp in cases.items():
         msg = validate_input(inp)
