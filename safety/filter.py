@@ -1,7 +1,8 @@
 """`SafetyFilter`: the wrapper that validates, short-cuts, times, verifies and falls back; backends only solve.
 
 For one plan:
-1. invalid input (NaN, shapes, absurd numbers) -> `invalid_input`, the raw plan, a message naming the field;
+1. invalid input (NaN, shapes, absurd numbers; a plan whose length the config's `step_weights` does not
+   match) -> `invalid_input`, the raw plan, a message naming the field;
 2. the raw plan passes the verifier -> `unchanged`, bit for bit;
 3. the backend solves; its plan passes the verifier (safety.check) -> `solved`;
 4. otherwise the minimum-violation plan among the raw plan, the backend's candidates and a jerk-limited
@@ -39,7 +40,7 @@ from safety.prepare import prepare
 from safety.result import FilterResult, FilterStatus, Margins
 from safety.time_budget import TimeBudget
 from safety.tracks import agent_tracks
-from safety.validate import validate_input
+from safety.validate import validate_for_config, validate_input
 
 UNKNOWN = Margins(math.nan, math.nan, math.nan, math.nan)
 WARM_UP_SEED = 1
@@ -58,6 +59,8 @@ class SafetyFilter:
         name = self.backend.name
         token = getattr(inp, "token", "")
         msg = validate_input(inp)
+        if msg is None:
+            msg = validate_for_config(inp, self.config)
         if msg is not None:
             try:
                 traj = trajectory(np.asarray(inp.plan, np.float64).reshape(-1, 2), float(inp.dt))

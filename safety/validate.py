@@ -1,4 +1,5 @@
-"""Input validation: the first problem in a `FilterInput`, as a message naming the field, or None.
+"""Input validation: the first problem in a `FilterInput`, as a message naming the field, or None; and
+whether a valid input fits the filter's config (`validate_for_config`: a per-step setting of another length).
 
 Never raises on bad numbers or shapes; the filter turns a message into `invalid_input`. It runs on every
 plan, so the value checks of each array are one compiled pass (`_scan`: finite, largest magnitude, range)
@@ -112,6 +113,16 @@ def _map_points_ok(map_points) -> bool:
     M, P = arr.shape[:2]
     return bool(_polylines_ok(np.ascontiguousarray(arr).reshape(M * P, 2), np.arange(M + 1, dtype=np.int64) * P,
                               MAX_COORD, MIN_LENGTH))
+
+
+def validate_for_config(inp: FilterInput, cfg) -> str | None:
+    """The first way a valid input does not fit the filter's config (a FilterConfig), naming both, or None:
+    `step_weights` must give one weight per plan step (or none)."""
+    T = len(inp.plan)
+    if cfg.step_weights and len(cfg.step_weights) != T:
+        return (f"plan: {T} waypoints, but filter.step_weights has {len(cfg.step_weights)} values "
+                f"(one per step, or none for all 1.0)")
+    return None
 
 
 def validate_input(inp: FilterInput) -> str | None:

@@ -156,6 +156,20 @@ def test_invalid_input_names_the_field(change, field):
     assert np.array_equal(r.trajectory[:, :2], np.asarray(inp.plan), equal_nan=True)
 
 
+
+@pytest.mark.parametrize("name", ["free_road", "stopped_vehicle"])
+def test_a_plan_of_another_length_than_the_step_weights_is_invalid_input(name):
+    """Whether or not the raw plan passes as it is: the config's per-step weights must match the plan, and a
+    mismatch is the input's, named, with the raw plan returned (not braking, which a solver error would give)."""
+    inp = ALL[name]()
+    short = dataclasses.replace(inp, plan=inp.plan[:4], mode_trajs=inp.mode_trajs[:, :, :4])
+    f = make_filter("qp", step_weights=(1.0,) * 6)
+    assert f.filter(inp).status != FilterStatus.INVALID_INPUT
+    r = f.filter(short)
+    assert r.status == FilterStatus.INVALID_INPUT and not r.intervened
+    assert r.message.startswith("plan: 4 waypoints") and "filter.step_weights has 6 values" in r.message, r.message
+    assert np.array_equal(r.trajectory[:, :2], short.plan)
+
 def test_batch_call():
     f = make_filter("qp")
     inputs = [mk() for mk in ALL.values()]
