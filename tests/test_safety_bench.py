@@ -36,6 +36,23 @@ def test_bench_filter_tiny(tmp_path, capsys):
     assert "threshold sweep" in capsys.readouterr().out
 
 
+def test_bench_filter_other_horizon(tmp_path):
+    """`--horizon` / `--dt`: the random plans have that many steps of that length; the targets (set for
+    6 x 0.5 s plans) are not judged on them."""
+    out = tmp_path / "bench"
+    rc = main(["bench", "filter", "--backends", "qp", "--plans", "2", "--agents", "32", "--map", "4", "--no-sweep",
+               "--horizon", "3", "--dt", "0.25", "--out", str(out)])
+    assert rc == 0
+    report = json.loads((out / "bench.json").read_text())
+    assert report["horizon"] == 3 and report["dt"] == 0.25 and report["targets"] == []
+    (case,) = report["cases"]
+    assert (case["agents"], case["horizon"], case["dt"], case["plans"]) == (32, 3, 0.25, 2)
+    assert main(["bench", "filter", "--backends", "qp", "--plans", "2", "--agents", "32", "--map", "4",
+                 "--no-sweep", "--out", str(out)]) == 0
+    assert json.loads((out / "bench.json").read_text())["targets"]  # at 6 x 0.5 s they are
+    assert main(["bench", "filter", "--horizon", "0", "--out", str(tmp_path)]) == 2
+    assert main(["bench", "filter", "--dt", "0", "--out", str(tmp_path)]) == 2
+
 def test_bench_times_plans_with_every_structure_built():
     """The benchmark's warm-up builds every OSQP structure of the horizon: no timed plan builds one."""
     f = SafetyFilter(FilterConfig(backend="qp"))

@@ -1,7 +1,7 @@
 """`vad bench filter`: latency, feasibility and iterations of the safety filter, per backend.
 
     vad bench filter [--backends qp,nlp] [--plans 30] [--agents 0,8,32,64] [--map 20,100] [--real] [--workers N]
-                     [--budgets MS,...] [--out DIR]
+                     [--budgets MS,...] [--horizon 6] [--dt 0.5] [--out DIR]
 
 For every (agents, map elements) case: random scenes (safety.random_scene, a fraction `--near` of the
 agents close to the plan, the rest anywhere in the 60 m x 30 m perception range), the wall time of the
@@ -11,8 +11,10 @@ agent after t0 (`collision_rate`, `raw_collision_rate`), the solver iterations, 
 solve of the same size (the solver's own floor). Before a case is timed the filter warms up and builds every
 problem structure of the horizon (`_warm`), so the per-plan figures are the steady state; that time is
 reported apart (build_ms). With 32 agents among the cases, the latency targets (QP median <= 1 ms and
-p99 <= 5 ms, NLP median <= 15 ms, without a time budget) are printed against what was measured, met or
-missed (bench.json "targets"). A threshold sweep (agent and boundary margins scaled) shows the
+p99 <= 5 ms, NLP median <= 15 ms, without a time budget, for the paper's 6 x 0.5 s plans) are printed
+against what was measured, met or missed (bench.json "targets"). `--horizon T --dt S`: random plans of T
+steps of S seconds instead (their cost grows much faster than the horizon, docs/safety_filter.md); the
+targets are then not judged. A threshold sweep (agent and boundary margins scaled) shows the
 safety-vs-deviation trade-off as a curve (printed, and a PNG): the mean L2 deviation against the share of
 plans that fail the paper's thresholds (with the t0 rule) and the real-footprint collision rate. With
 `--real`, the ten real nuScenes scenes of ../shared/data/nuscenes-mini-scenarionet (GT agents with their
@@ -39,6 +41,7 @@ SWEEP = (0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5)
 # no time budget, every map size; the paper's whole planning module took 3.4 ms
 TARGETS = (("qp", "median_ms", 1.0), ("qp", "p99_ms", 5.0), ("nlp", "median_ms", 15.0))
 TARGET_AGENTS = 32
+HORIZON, DT = 6, 0.5  # [steps], [s] the random plans' default, the horizon the targets are set for
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -59,6 +62,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "the budget (default: none)")
     p.add_argument("--workers", type=int, default=1,
                    help="also the throughput of all random plans on this many processes vs one (default 1: skip)")
+    p.add_argument("--horizon", type=int, default=HORIZON,
+                   help=f"steps of the random plans (default {HORIZON}; the targets hold for {HORIZON} x {DT:g} s)")
+    p.add_argument("--dt", type=float, default=DT, help=f"step of the random plans [s] (default {DT:g})")
     p.add_argument("--out", default="runs/bench_filter", help="folder for bench.json and the sweep PNG")
 
 
@@ -333,6 +339,7 @@ def run(args: argparse.Namespace) -> int:
     from safety import SafetyFilter
     from safety.check import verify
     from safety.random_scene import random_scene
+    from safety.validate import MAX_HORIZON
     from vad.config import resolve_config
 
     base = resolve_config(args.config, args.set).filter
@@ -357,7 +364,11 @@ def run(args: argparse.Namespace) -> int:
     except ValueError:
         print(f"vad bench filter: --budgets {args.budgets!r}: comma-separated times in ms, each > 0", file=sys.stderr)
         return 2
-    report: dict = {"config": dataclasses.asdict(base), "cases": []}
+    if not 1 <= args.horizon <= MAX_HORIZON or not 0.0 < args.dt <= 5.0:
+        print(f"vad bench filter: --horizon {args.horizon} --dt {args.dt:g}: the horizon must be 1..{MAX_HORIZON} "
+              "steps and the step in (0, 5] s", file=sys.stderr)
+        return 2
+    report: dict = {"config": dataclasses.asdict(base), "horizon": args.horizon, "dt": args.dt, "cases": []}
     every_scene = []
     print(f"{'agents':>6} {'map':>4} {'backend':>7} {'med ms':>7} {'p99 ms':>7} {'med* ms':>8} {'p99* ms':>8} "
           f"{'cpu ms':>6} {'cpu* ms':>7} {'feas':>5} {'solved*':>7} {'coll %':>7} {'iters':>5} {'osqp ms':>7} "
@@ -367,8 +378,8 @@ def run(args: argparse.Namespace) -> int:
     for na in agent_counts:
         for nm in map_counts:
             rng = np.random.default_rng(args.seed + 1000 * na + nm)
-            scenes = [random_scene(rng, na, nm, token=f"a{na}_m{nm}_{i}", near_fraction=args.near)
-                      for i in range(args.plans)]
+            scenes = [random_scene(rng, na, nm, T=args.horizon, dt=args.dt, token=f"a{na}_m{nm}_{i}",
+                                   near_fraction=args.near) for i in range(args.plans)]
             every_scene += scenes
             need = next((s for s in scenes if not verify(s, s.plan, base).ok), None)
             bare = _bare_osqp_ms(need, base) if need is not None else float("nan")
@@ -379,7 +390,8 @@ def run(args: argparse.Namespace) -> int:
                 build = 1e3 * (time.perf_counter() - t)
                 res, cpu = _timed(f, scenes, f"{b} a{na} m{nm}")
                 s = _summary(res, base, cpu=cpu)
-                s.update(agents=na, map=nm, backend=b, time_budget_ms=budget, build_ms=build, bare_osqp_ms=bare,
+                s.update(agents=na, map=nm, horizon=args.horizon, dt=args.dt, backend=b, time_budget_ms=budget,
+                         build_ms=build, bare_osqp_ms=bare,
                          ratio_to_bare_osqp=s["median_ms_intervened"] / bare if bare == bare else float("nan"))
                 report["cases"].append(s)
                 st = " ".join(f"{k[:3]}={v}@{s['median_ms_by_status'][k]:.3g}ms" for k, v in sorted(s["status"].items()))
@@ -391,7 +403,7 @@ def run(args: argparse.Namespace) -> int:
                       f"{100 * s['collision_rate']:3.0f}/{100 * s['raw_collision_rate']:<3.0f} "
                       f"{s['iterations_median']:5.0f} {bare:7.3f} "
                       f"{s['ratio_to_bare_osqp']:6.1f}  {st}", flush=True)
-    report["targets"] = _targets(report["cases"])
+    report["targets"] = _targets(report["cases"]) if (args.horizon, args.dt) == (HORIZON, DT) else []
     if report["targets"]:
         print(f"\nlatency targets ({TARGET_AGENTS} agents, no time budget):")
         for t in report["targets"]:
@@ -447,7 +459,7 @@ def run(args: argparse.Namespace) -> int:
             inputs = real_inputs
         else:
             rng = np.random.default_rng(args.seed + 7)
-            inputs = [random_scene(rng, 8, 20) for _ in range(max(args.plans, 4))]
+            inputs = [random_scene(rng, 8, 20, T=args.horizon, dt=args.dt) for _ in range(max(args.plans, 4))]
         sweeps = {}
         for b in [x.strip() for x in args.sweep_backends.split(",") if x.strip() in ("qp", "nlp")]:
             rows = _sweep(base, inputs, b, expert)
