@@ -238,15 +238,20 @@ class SafetyFilter:
         start = time.perf_counter()
         rng = np.random.default_rng(WARM_UP_SEED)
         T = max(1, min(int(horizon), WARM_UP_MAX_HORIZON))
-        config = self.config
+        config, backend = self.config, self.backend
         # without the time budget: a budget could cut the search short, and its kernels would then load
         # (~0.1 s) inside the first plan that needs them
         self.config = replace(config, time_budget_ms=0.0)
+        if config.step_weights and len(config.step_weights) != T and self._config_backend:
+            # per-step weights of another horizon would make the warm-up's plans invalid input: without them,
+            # and on a backend of its own (the weights are in its structures' costs), the same code loads
+            self.config = replace(self.config, step_weights=())
+            self.backend = make_backend(config.backend, self.config)
         try:
             for n_agents, near in WARM_UP_SCENES:
                 self.filter(random_scene(rng, n_agents, 20, T=T, dt=dt, token="warm-up", near_fraction=near))
         finally:
-            self.config = config
+            self.config, self.backend = config, backend
         if (self.config.time_budget_ms > 0 or self.config.nlp_compile) and hasattr(self.backend, "build_all"):
             # no structure is built inside a plan's budget (QP ~0.5 s, NLP ~3 s) or compiled inside a plan's time (the
             # first time per horizon ~150 s; later, from the cache, ~2.3 s)

@@ -13,12 +13,14 @@ import math
 import numpy as np
 from numba import njit
 
+from safety.config import FilterConfig
 from safety.input import FilterInput
 
 MAX_COORD = 1000.0  # [m] anything farther from the ego is absurd for a 3 s plan
 MAX_SIZE = 50.0  # [m] box / footprint dimensions
 MAX_SPEED = 80.0  # [m/s]
 MAX_HORIZON = 100
+DT_RANGE = (1e-3, 5.0)  # [s] a plan's step
 MIN_LENGTH = 1e-6  # [m] a polyline shorter than this is degenerate
 
 
@@ -115,9 +117,9 @@ def _map_points_ok(map_points) -> bool:
                               MAX_COORD, MIN_LENGTH))
 
 
-def validate_for_config(inp: FilterInput, cfg) -> str | None:
-    """The first way a valid input does not fit the filter's config (a FilterConfig), naming both, or None:
-    `step_weights` must give one weight per plan step (or none)."""
+def validate_for_config(inp: FilterInput, cfg: FilterConfig) -> str | None:
+    """The first way an input that `validate_input` passed does not fit the filter's config, naming both,
+    or None: `step_weights` must give one weight per plan step (or none)."""
     T = len(inp.plan)
     if cfg.step_weights and len(cfg.step_weights) != T:
         return (f"plan: {T} waypoints, but filter.step_weights has {len(cfg.step_weights)} values "
@@ -129,7 +131,7 @@ def validate_input(inp: FilterInput) -> str | None:
     """The first problem found, naming the field, or None when the input is usable."""
     if not isinstance(inp, FilterInput):
         return f"input: expected a FilterInput, got {type(inp).__name__}"
-    msg = _number(inp.dt, "dt", 1e-3, 5.0)
+    msg = _number(inp.dt, "dt", *DT_RANGE)
     if msg:
         return msg
     e = inp.ego

@@ -50,8 +50,10 @@ def test_bench_filter_other_horizon(tmp_path):
     assert main(["bench", "filter", "--backends", "qp", "--plans", "2", "--agents", "32", "--map", "4",
                  "--no-sweep", "--out", str(out)]) == 0
     assert json.loads((out / "bench.json").read_text())["targets"]  # at 6 x 0.5 s they are
-    assert main(["bench", "filter", "--horizon", "0", "--out", str(tmp_path)]) == 2
-    assert main(["bench", "filter", "--dt", "0", "--out", str(tmp_path)]) == 2
+    for bad in (["--horizon", "0"], ["--horizon", "101"], ["--dt", "0.0005"], ["--dt", "6"],
+                ["--horizon", "3", "--set", "filter.step_weights=[1,1,1,1,1,1]"]):  # plans the filter would reject
+        assert main(["bench", "filter", *bad, "--out", str(tmp_path)]) == 2, bad
+
 
 def test_bench_times_plans_with_every_structure_built():
     """The benchmark's warm-up builds every OSQP structure of the horizon: no timed plan builds one."""

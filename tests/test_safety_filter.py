@@ -9,6 +9,7 @@ import pytest
 from safety import EgoState, FilterConfig, FilterInput, FilterStatus, SafetyFilter
 from safety.check import verify
 from safety.input import BOUNDARY
+from safety.random_scene import random_scene
 from safety.scenarios import ALL, one_lane_road, scene, straight_plan
 
 BACKENDS = ["qp", "nlp"]
@@ -156,7 +157,6 @@ def test_invalid_input_names_the_field(change, field):
     assert np.array_equal(r.trajectory[:, :2], np.asarray(inp.plan), equal_nan=True)
 
 
-
 @pytest.mark.parametrize("name", ["free_road", "stopped_vehicle"])
 def test_a_plan_of_another_length_than_the_step_weights_is_invalid_input(name):
     """Whether or not the raw plan passes as it is: the config's per-step weights must match the plan, and a
@@ -169,6 +169,22 @@ def test_a_plan_of_another_length_than_the_step_weights_is_invalid_input(name):
     assert r.status == FilterStatus.INVALID_INPUT and not r.intervened
     assert r.message.startswith("plan: 4 waypoints") and "filter.step_weights has 6 values" in r.message, r.message
     assert np.array_equal(r.trajectory[:, :2], short.plan)
+
+
+def test_warm_up_with_step_weights_of_another_horizon():
+    """Per-step weights for 24 steps: the warm-up's 12-step plans run without them, on a backend of their
+    own, so the code loads and the filter's own structures (whose costs carry the weights) stay unbuilt."""
+    f = SafetyFilter(FilterConfig(step_weights=(1.0,) * 24))
+    seen = []
+    filter_one = f.filter
+    f.filter = lambda inp: seen.append(filter_one(inp)) or seen[-1]
+    f.warm_up(24, 0.5)
+    assert len(seen) == 2 and all(r.status != FilterStatus.INVALID_INPUT for r in seen), [r.message for r in seen]
+    assert {r.status for r in seen} & {FilterStatus.SOLVED, FilterStatus.RELAXED, FilterStatus.FALLBACK}
+    assert not f.backend._problems and f.config.step_weights == (1.0,) * 24
+    inp = random_scene(np.random.default_rng(1), 8, 9, T=24, dt=0.5)
+    assert filter_one(inp).status != FilterStatus.INVALID_INPUT
+
 
 def test_batch_call():
     f = make_filter("qp")

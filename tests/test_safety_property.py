@@ -79,7 +79,8 @@ def test_qp_and_nlp_agree_on_small_feasible_cases(args):
         assert rn.status == FilterStatus.UNCHANGED
 
 
-# every option that changes what the filter solves or checks, one at a time
+# every option that changes what the filter solves or checks, one at a time (under the time budget the path
+# a plan takes depends on the machine's speed; the contracts do not)
 VARIANTS = (
     {}, {"multimodal": True}, {"agent_rule": "centre"}, {"barrier_rate": 0.2}, {"t0_relaxation": False},
     {"agents": False}, {"boundary": False}, {"direction": False}, {"kinematics": False},

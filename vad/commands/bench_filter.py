@@ -14,9 +14,10 @@ reported apart (build_ms). With 32 agents among the cases, the latency targets (
 p99 <= 5 ms, NLP median <= 15 ms, without a time budget, for the paper's 6 x 0.5 s plans) are printed
 against what was measured, met or missed (bench.json "targets"). `--horizon T --dt S`: random plans of T
 steps of S seconds instead (their cost grows much faster than the horizon, docs/safety_filter.md); the
-targets are then not judged. A threshold sweep (agent and boundary margins scaled) shows the
-safety-vs-deviation trade-off as a curve (printed, and a PNG): the mean L2 deviation against the share of
-plans that fail the paper's thresholds (with the t0 rule) and the real-footprint collision rate. With
+targets are then not judged, and the real keyframes keep their own 6 x 0.5 s. A threshold sweep (agent
+and boundary margins scaled) shows the safety-vs-deviation trade-off as a curve (printed, and a PNG):
+the mean L2 deviation against the share of plans that fail the paper's thresholds (with the t0 rule)
+and the real-footprint collision rate. With
 `--real`, the ten real nuScenes scenes of ../shared/data/nuscenes-mini-scenarionet (GT agents with their
 real futures, the real drivable-area outlines, the expert's own future as the raw plan) give per-backend
 status counts and the L2 of the filtered plans to the expert, and the sweep runs on them. `--workers N`:
@@ -63,7 +64,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=1,
                    help="also the throughput of all random plans on this many processes vs one (default 1: skip)")
     p.add_argument("--horizon", type=int, default=HORIZON,
-                   help=f"steps of the random plans (default {HORIZON}; the targets hold for {HORIZON} x {DT:g} s)")
+                   help=f"steps of the random plans (default {HORIZON}; the targets hold for {HORIZON} x {DT:g} s; "
+                        "the real keyframes keep theirs)")
     p.add_argument("--dt", type=float, default=DT, help=f"step of the random plans [s] (default {DT:g})")
     p.add_argument("--out", default="runs/bench_filter", help="folder for bench.json and the sweep PNG")
 
@@ -339,7 +341,7 @@ def run(args: argparse.Namespace) -> int:
     from safety import SafetyFilter
     from safety.check import verify
     from safety.random_scene import random_scene
-    from safety.validate import MAX_HORIZON
+    from safety.validate import DT_RANGE, MAX_HORIZON, validate_for_config
     from vad.config import resolve_config
 
     base = resolve_config(args.config, args.set).filter
@@ -364,9 +366,13 @@ def run(args: argparse.Namespace) -> int:
     except ValueError:
         print(f"vad bench filter: --budgets {args.budgets!r}: comma-separated times in ms, each > 0", file=sys.stderr)
         return 2
-    if not 1 <= args.horizon <= MAX_HORIZON or not 0.0 < args.dt <= 5.0:
+    if not 1 <= args.horizon <= MAX_HORIZON or not DT_RANGE[0] <= args.dt <= DT_RANGE[1]:
         print(f"vad bench filter: --horizon {args.horizon} --dt {args.dt:g}: the horizon must be 1..{MAX_HORIZON} "
-              "steps and the step in (0, 5] s", file=sys.stderr)
+              f"steps and the step in [{DT_RANGE[0]:g}, {DT_RANGE[1]:g}] s", file=sys.stderr)
+        return 2
+    msg = validate_for_config(random_scene(np.random.default_rng(0), 0, 0, T=args.horizon, dt=args.dt), base)
+    if msg:
+        print(f"vad bench filter: --horizon {args.horizon}: {msg}", file=sys.stderr)
         return 2
     report: dict = {"config": dataclasses.asdict(base), "horizon": args.horizon, "dt": args.dt, "cases": []}
     every_scene = []
