@@ -60,7 +60,7 @@ class SafetyFilter:
         token = getattr(inp, "token", "")
         msg = validate_input(inp)
         if msg is None:
-            msg = validate_for_config(inp, self.config)
+            msg = validate_for_config(len(inp.plan), self.config)
         if msg is not None:
             try:
                 traj = trajectory(np.asarray(inp.plan, np.float64).reshape(-1, 2), float(inp.dt))

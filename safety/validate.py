@@ -1,5 +1,6 @@
 """Input validation: the first problem in a `FilterInput`, as a message naming the field, or None; and
-whether a valid input fits the filter's config (`validate_for_config`: a per-step setting of another length).
+whether a valid plan's horizon fits the filter's config (`validate_for_config`: a per-step setting of
+another length).
 
 Never raises on bad numbers or shapes; the filter turns a message into `invalid_input`. It runs on every
 plan, so the value checks of each array are one compiled pass (`_scan`: finite, largest magnitude, range)
@@ -117,10 +118,9 @@ def _map_points_ok(map_points) -> bool:
                               MAX_COORD, MIN_LENGTH))
 
 
-def validate_for_config(inp: FilterInput, cfg: FilterConfig) -> str | None:
-    """The first way an input that `validate_input` passed does not fit the filter's config, naming both,
-    or None: `step_weights` must give one weight per plan step (or none)."""
-    T = len(inp.plan)
+def validate_for_config(T: int, cfg: FilterConfig) -> str | None:
+    """The first way a plan of T steps (an input that `validate_input` passed) does not fit the filter's
+    config, naming both, or None: `step_weights` must give one weight per plan step (or none)."""
     if cfg.step_weights and len(cfg.step_weights) != T:
         return (f"plan: {T} waypoints, but filter.step_weights has {len(cfg.step_weights)} values "
                 f"(one per step, or none for all 1.0)")

@@ -370,7 +370,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"vad bench filter: --horizon {args.horizon} --dt {args.dt:g}: the horizon must be 1..{MAX_HORIZON} "
               f"steps and the step in [{DT_RANGE[0]:g}, {DT_RANGE[1]:g}] s", file=sys.stderr)
         return 2
-    msg = validate_for_config(random_scene(np.random.default_rng(0), 0, 0, T=args.horizon, dt=args.dt), base)
+    msg = validate_for_config(args.horizon, base)
     if msg:
         print(f"vad bench filter: --horizon {args.horizon}: {msg}", file=sys.stderr)
         return 2
