@@ -42,8 +42,11 @@ def test_driving_score_multiplies_the_carla_coefficients():
     assert PENALTY["static"] == 0.65
     with pytest.raises(ValueError, match="valid"):
         driving_score(1.0, ["tree"], 0)
-    assert route_completion(50.0, 100.0, 0.0) == 0.5
-    assert route_completion(200.0, 100.0, 50.0) == pytest.approx(0.75)
+    assert route_completion(50.0, 100.0, 0.0, 50.0) == 0.5
+    assert route_completion(200.0, 100.0, 50.0, 200.0) == pytest.approx(0.75)
+    # 30 m along the route, then 30 m off it and off-road: half the distance driven was off-road
+    assert route_completion(30.0, 60.0, 30.0, 60.0) == pytest.approx(0.25)
+    assert route_completion(0.0, 60.0, 0.0, 0.0) == 0.0
 
 
 @pytest.mark.slow

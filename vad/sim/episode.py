@@ -124,7 +124,7 @@ def run_episode(
         checker.check((k + 1) * SIM_DT, traffic, moved)
     log = checker.log
     progress = float(traffic.s[traffic.ego]) - s0
-    rc = route_completion(progress, reference, log.offroad_distance)
+    rc = route_completion(progress, reference, log.offroad_distance, log.distance)
     classes = [c["class"] for c in log.collisions]
     ds, penalty = driving_score(rc, classes, len(log.red_lines))
     metrics = {

@@ -43,6 +43,7 @@ class InfractionLog:
     red_lines: list[float] = field(default_factory=list)  # [s] onset times
     offroad_steps: int = 0
     offroad_distance: float = 0.0  # [m] driven while off-road
+    distance: float = 0.0  # [m] driven in all
     steps: int = 0
     _touching: set = field(default_factory=set)
     _on_red: bool = False
@@ -67,6 +68,7 @@ class InfractionChecker:
         """Check the state of a `ReactiveTraffic` after a step in which the ego moved `moved` metres."""
         log = self.log
         log.steps += 1
+        log.distance += moved
         e = traffic.ego_state
         foot = self.ego_footprint(e.x, e.y, e.yaw)
         poses = traffic.world_poses()

@@ -32,10 +32,11 @@ def driving_score(route_completion: float, collision_classes: list[str], red_lin
     return route_completion * penalty, penalty
 
 
-def route_completion(progress: float, reference: float, offroad_distance: float) -> float:
-    """[0, 1]: progress [m] over the expert's reference progress [m], less the off-road share."""
+def route_completion(progress: float, reference: float, offroad_distance: float, driven: float) -> float:
+    """[0, 1]: progress [m] over the expert's reference progress [m], less the off-road share: the distance
+    driven off-road [m] over the whole distance driven [m] (not the route progress, which stops off the route)."""
     if reference <= 1e-6:
         return 1.0
     rc = min(max(progress, 0.0) / reference, 1.0)
-    off = min(max(offroad_distance, 0.0) / max(progress, 1e-6), 1.0) if progress > 0 else 0.0
+    off = min(max(offroad_distance, 0.0) / driven, 1.0) if driven > 0 else 0.0
     return rc * (1.0 - off)
