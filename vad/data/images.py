@@ -21,8 +21,12 @@ def load_image(path: Path, size: tuple[int, int]) -> Tensor:
         raise RecordFormatError(f"{path}: camera image missing")
     try:
         with Image.open(path) as img:
-            img.draft("RGB", size)  # JPEG: decode at the smallest DCT scale that is still >= size
-            rgb = img.convert("RGB").resize(size, Image.BILINEAR)
+            # JPEG: decode at the smallest DCT scale that is still >= size. The decoded image is rounded up
+            # (900 rows at 1/8 are 113, of which 112.5 hold the image): resize exactly the image's extent
+            # (`box`), so the result matches intrinsics scaled by size / stored size
+            drafted = img.draft("RGB", size)
+            box = drafted[1] if drafted is not None else None
+            rgb = img.convert("RGB").resize(size, Image.BILINEAR, box=box)
     except OSError as e:
         raise RecordFormatError(f"{path}: not a readable image ({e})") from e
     return torch.from_numpy(np.asarray(rgb, dtype=np.uint8).copy()).permute(2, 0, 1).float().div_(255.0)
