@@ -109,23 +109,26 @@ def test_route_progress_is_frozen_while_the_ego_is_off_its_route():
 
     traffic, st, h = _ego_beside_its_route(10.0)  # 10 m beside the route, driving parallel to it
     assert not traffic.on_route
-    s0 = float(traffic.s[traffic.ego])
     for _ in range(20):
         st = BicycleState(st.x + 0.8 * math.cos(h), st.y + 0.8 * math.sin(h), h, 8.0)
         traffic.advance(st)
     assert not traffic.on_route
-    assert float(traffic.s[traffic.ego]) == s0  # the world's IDM step does not move it on
-    # back on the route after driving 16 m beside it: its progress resumes from where it now is
-    traffic.advance(BicycleState(st.x + 10.0 * math.sin(h), st.y - 10.0 * math.cos(h), h, 8.0))
-    assert traffic.on_route and float(traffic.s[traffic.ego]) - s0 == pytest.approx(16.0, abs=0.5)
+    assert traffic.progress == 0.0  # the world's IDM step does not move it on, nor do 16 m beside the route
+    # back on the route: the 16 m beside it do not count, what it drives on it from there does
+    st = BicycleState(st.x + 10.0 * math.sin(h), st.y - 10.0 * math.cos(h), h, 8.0)
+    traffic.advance(st)
+    assert traffic.on_route and traffic.progress == 0.0
+    for _ in range(10):
+        st = BicycleState(st.x + 0.4 * math.cos(h), st.y + 0.4 * math.sin(h), h, 8.0)
+        traffic.advance(st)
+    assert traffic.progress == pytest.approx(4.0, abs=0.3)
 
 
 def test_route_progress_on_the_route_is_the_projection():
     import math
 
     traffic, st, h = _ego_beside_its_route(0.5)
-    s0 = float(traffic.s[traffic.ego])
     for _ in range(10):
         st = BicycleState(st.x + 0.4 * math.cos(h), st.y + 0.4 * math.sin(h), h, 8.0)  # slower than 8 m/s
         traffic.advance(st)
-    assert traffic.on_route and float(traffic.s[traffic.ego]) - s0 == pytest.approx(4.0, abs=0.3)
+    assert traffic.on_route and traffic.progress == pytest.approx(4.0, abs=0.3)

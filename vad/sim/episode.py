@@ -94,7 +94,6 @@ def run_episode(
     x, y, h = ego.path.pose1(ego.s0)
     state = BicycleState(x, y, h, float(ego.v0))
     traffic = ReactiveTraffic(scene.agents, scene.conflicts, state)
-    s0 = float(traffic.s[traffic.ego])
     lines, labels = map_lines(scene.tile)
     checker = InfractionChecker(scene.tile)
     tally = FilterTally()
@@ -123,7 +122,7 @@ def run_episode(
         age += SIM_DT
         checker.check((k + 1) * SIM_DT, traffic, moved)
     log = checker.log
-    progress = float(traffic.s[traffic.ego]) - s0
+    progress = traffic.progress
     rc = route_completion(progress, reference, log.offroad_distance, log.distance)
     classes = [c["class"] for c in log.collisions]
     ds, penalty = driving_score(rc, classes, len(log.red_lines))

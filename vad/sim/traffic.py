@@ -28,7 +28,7 @@ class ReactiveTraffic(Simulator):
         self.ego_idm_accel = 0.0  # [m/s^2] what the world's IDM would do with the ego at the last step
         self.t = 0.0  # [s]
         self.on_route = True  # the ego's last position lies within ROUTE_TOLERANCE of its route
-        self.off_route_m = 0.0  # [m] driven since the ego left its route (how far ahead it may rejoin it)
+        self.progress = 0.0  # [m] the ego's route progress: arc-length gains made while on its route
 
     def poses(self, t: float, s: np.ndarray | None = None, *args, **kwargs) -> np.ndarray:
         """The world's poses with the ego's replaced by the bicycle's; at anticipated arc lengths `s` the ego
@@ -54,18 +54,17 @@ class ReactiveTraffic(Simulator):
         self.set_ego(ego_state)
 
     def set_ego(self, ego_state: BicycleState) -> None:
-        prev, self.ego_state = self.ego_state, ego_state
+        self.ego_state = ego_state
         e = self.ego
         path = self.agents[e].path
         s_prev = float(self.s[e])
-        s, lat, _ = path.project(np.array([[ego_state.x, ego_state.y]]), s_prev - 5.0,
-                                 s_prev + 15.0 + self.off_route_m)
+        s, lat, _ = path.project(np.array([[ego_state.x, ego_state.y]]), s_prev - 5.0, s_prev + 15.0)
+        was_on = self.on_route
         self.on_route = bool(np.isfinite(s[0]) and abs(lat[0]) <= ROUTE_TOLERANCE)
-        if self.on_route:  # off the route its arc length stays where it left it: no progress is made there
+        if np.isfinite(s[0]):  # beside the route too: the world places the ego where it really is
             self.s[e] = float(np.clip(s[0], 0.0, path.length))
-            self.off_route_m = 0.0
-        else:
-            self.off_route_m += math.hypot(ego_state.x - prev.x, ego_state.y - prev.y)
+        if self.on_route and was_on:  # progress stops while the ego is off its route
+            self.progress += float(self.s[e]) - s_prev
         self.v[e] = ego_state.v
 
     def world_poses(self) -> np.ndarray:
