@@ -132,3 +132,22 @@ def test_route_progress_on_the_route_is_the_projection():
         st = BicycleState(st.x + 0.4 * math.cos(h), st.y + 0.4 * math.sin(h), h, 8.0)  # slower than 8 m/s
         traffic.advance(st)
     assert traffic.on_route and traffic.progress == pytest.approx(4.0, abs=0.3)
+
+
+@pytest.mark.parametrize("plan_accel", [-4.0, -2.0, 1.0])
+def test_tracker_follows_the_plans_acceleration(plan_accel):
+    """Replanned every 0.5 s from the current speed, a plan of constant acceleration is driven at about that
+    acceleration (a P controller alone lags: it reached about half of it)."""
+    s = BicycleState(0.0, 0.0, 0.0, 10.0)
+    t = 0.5 * np.arange(1, 7)
+    for _ in range(4):
+        v0 = s.v
+        stop = v0 / -plan_accel if plan_accel < 0 else np.inf
+        tt = np.minimum(t, stop)
+        plan = np.stack([s.x + v0 * tt + 0.5 * plan_accel * tt**2, np.zeros(6)], axis=1)
+        origin = np.array([s.x, s.y])
+        for k in range(5):
+            a, d = control(s, origin, plan, 0.5, 0.1 * k)
+            s = step(s, a, d, 0.1)
+    achieved = (s.v - 10.0) / 2.0
+    assert achieved == pytest.approx(plan_accel, rel=0.15)

@@ -1,7 +1,9 @@
 """Tracking a plan: pure pursuit for the steering, a P controller on the plan's speed profile for the pedal.
 
 A plan is (T, 2) rear-axle waypoints at t = dt..T*dt after the time it was made, in the world frame; the
-tracker is told how long ago that was and reads the target speed off the plan's timing there.
+tracker is told how long ago that was and reads the target speed off the plan's timing there (each
+interval's mean speed is its speed at the interval's midpoint), and the plan's acceleration (fed forward: a
+P controller alone drove a braking plan at about half its deceleration).
 """
 
 from __future__ import annotations
@@ -27,9 +29,11 @@ def control(state: BicycleState, origin: np.ndarray, plan: np.ndarray, dt: float
             wheelbase: float = WHEELBASE) -> tuple[float, float]:
     """(accel [m/s^2], steer [rad]) to follow `plan` (world frame, made `age` s ago at `origin`)."""
     speeds = plan_speeds(origin, plan, dt)
-    k = min(int(age / dt), len(speeds) - 1)
-    v_target = float(speeds[min(k + 1, len(speeds) - 1)] if age % dt > 0.5 * dt else speeds[k])
-    accel = SPEED_GAIN * (v_target - state.v)
+    mids = (np.arange(len(speeds)) + 0.5) * dt  # [s] each interval's mean speed is its speed at the midpoint
+    v_target = float(np.interp(age, mids, speeds))
+    j = int(np.clip(np.searchsorted(mids, age) - 1, 0, max(len(speeds) - 2, 0)))
+    a_plan = float(speeds[j + 1] - speeds[j]) / dt if len(speeds) > 1 else 0.0  # [m/s^2] the plan's own
+    accel = SPEED_GAIN * (v_target - state.v) + a_plan
     if v_target < 0.3 and state.v < 1.0:
         accel = min(accel, -2.0)  # hold the stop
     pts = np.vstack([origin[None], plan])
