@@ -1,8 +1,9 @@
 """A small, schematic LIDAR_TOP sweep: rings on the ground plus points on the side faces of nearby boxes.
 
 Not a lidar simulation (no occlusion, no beam model): it gives each keyframe a valid `.pcd.bin` (float32 x, y,
-z, intensity, ring index per point, in the lidar frame) and each annotation a `num_lidar_pts` that is positive
-exactly for boxes whose centre lies within `LIDAR_RANGE` of the sensor.
+z, intensity, ring index per point, in the lidar frame) and each annotation a `num_lidar_pts`: the number of
+written points the devkit's `points_in_box` finds in the box, positive for every box whose centre lies within
+`LIDAR_RANGE` of the sensor (face points lie `_FACE_INSET` inside their box; no ground point lies under a box).
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ LIDAR_RANGE = 70.0  # [m]
 _RINGS = (4.0, 6.0, 9.0, 13.0, 18.0, 25.0, 35.0, 50.0)  # [m] ground ring radii
 _AZIMUTHS = 120
 _FACE_GRID = (-0.4, 0.0, 0.4)  # fractions of the face half-extent sampled along and up each side face
+_FACE_INSET = 0.02  # [m] face points this far inside the box (on the face, float32 rounding puts half outside)
+_GROUND_CLEARANCE = 0.05  # [m] no ground point within this margin of a box footprint
 
 
 def lidar_sweep(world_to_lidar: np.ndarray, boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -24,18 +27,25 @@ def lidar_sweep(world_to_lidar: np.ndarray, boxes: np.ndarray) -> tuple[np.ndarr
     for k, r in enumerate(_RINGS):
         p = np.stack([origin[0] + r * np.cos(az), origin[1] + r * np.sin(az), np.zeros_like(az), np.full_like(az, k)], -1)
         rings.append(p)
-    pts = [np.concatenate(rings)]
-    counts = np.zeros(len(boxes), dtype=np.int64)
+    ground = np.concatenate(rings)
+    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
+    for x, y, _z, length, w, _h, yaw in boxes:
+        c, s = np.cos(yaw), np.sin(yaw)
+        dx, dy = ground[:, 0] - x, ground[:, 1] - y
+        under = (np.abs(c * dx + s * dy) <= length / 2 + _GROUND_CLEARANCE) & (
+            np.abs(-s * dx + c * dy) <= w / 2 + _GROUND_CLEARANCE)
+        ground = ground[~under]
+    pts = [ground]
     g = np.array(_FACE_GRID)
-    for i, (x, y, z, length, w, h, yaw) in enumerate(np.asarray(boxes, dtype=np.float64).reshape(-1, 7)):
+    for x, y, z, length, w, h, yaw in boxes:
         if np.hypot(x - origin[0], y - origin[1]) > LIDAR_RANGE:
             continue
         u, v = np.meshgrid(g, g, indexing="ij")
         faces = []
         for sx, sy in ((1, 0), (-1, 0), (0, 1), (0, -1)):  # front, back, left, right faces
             along = u.ravel() * (w if sx else length)
-            lx = sx * length / 2 + (0 if sx else along)
-            ly = sy * w / 2 + (0 if sy else along)
+            lx = sx * (length / 2 - _FACE_INSET) + (0 if sx else along)
+            ly = sy * (w / 2 - _FACE_INSET) + (0 if sy else along)
             faces.append(np.stack([np.broadcast_to(lx, along.shape), np.broadcast_to(ly, along.shape), v.ravel() * h], -1))
         local = np.concatenate(faces)
         c, s = np.cos(yaw), np.sin(yaw)
@@ -43,7 +53,14 @@ def lidar_sweep(world_to_lidar: np.ndarray, boxes: np.ndarray) -> tuple[np.ndarr
         wy = y + s * local[:, 0] + c * local[:, 1]
         wz = z + local[:, 2]
         pts.append(np.stack([wx, wy, wz, np.full_like(wx, -1.0)], -1))
-        counts[i] = len(local)
+    counts = np.zeros(len(boxes), dtype=np.int64)
+    if len(pts) > 1:  # every box counts the face points inside it, its own and those of a box overlapping it
+        face = np.concatenate(pts[1:])
+        for i, (x, y, z, length, w, h, yaw) in enumerate(boxes):
+            c, s = np.cos(yaw), np.sin(yaw)
+            dx, dy = face[:, 0] - x, face[:, 1] - y
+            counts[i] = np.count_nonzero((np.abs(c * dx + s * dy) <= length / 2) & (np.abs(-s * dx + c * dy) <= w / 2)
+                                         & (np.abs(face[:, 2] - z) <= h / 2))
     allp = np.concatenate(pts)
     ring = allp[:, 3].copy()
     hom = np.concatenate([allp[:, :3], np.ones((len(allp), 1))], 1) @ world_to_lidar.T
