@@ -39,7 +39,9 @@ def truth(dataset) -> dict:
 
 
 def test_tables_link_up(nusc):
-    assert len(nusc.scene) == 2 and len(nusc.map) == 1
+    assert len(nusc.scene) == 2 and len(nusc.map) == 4  # every official location has its map, as in nuScenes
+    listed = [t for m in nusc.map for t in m["log_tokens"]]
+    assert sorted(listed) == sorted(log["token"] for log in nusc.log)  # each log in exactly one map record
     for scene in nusc.scene:
         tok, seen, prev = scene["first_sample_token"], 0, ""
         while tok:
@@ -49,7 +51,7 @@ def test_tables_link_up(nusc):
                                       "CAM_BACK_LEFT", "CAM_BACK_RIGHT", "LIDAR_TOP"}
             prev, tok, seen = tok, s["next"], seen + 1
         assert seen == scene["nbr_samples"] and prev == scene["last_sample_token"]
-        assert nusc.get("log", scene["log_token"])["map_token"] == nusc.map[0]["token"]
+        assert nusc.get("log", scene["log_token"])["map_token"] == nusc.map[0]["token"]  # the first location
     for inst in nusc.instance:
         tok, n = inst["first_annotation_token"], 0
         while tok:
@@ -160,6 +162,23 @@ def test_maps_load_in_the_devkit(nusc, dataset):
     assert mask.is_on_mask(np.array([p[0] for p in xs]), np.array([p[1] for p in xs])).all()
     crossings = [m.get("ped_crossing", t) for t in [r["token"] for r in m.ped_crossing]]
     assert crossings and all(m.extract_polygon(c["polygon_token"]).area > 5 for c in crossings)
+
+
+def test_prediction_rasterizer_opens_every_map(nusc, dataset):
+    """The devkit's prediction input (static layers + agent history) loads the map of every official location."""
+    from nuscenes.prediction import PredictHelper
+    from nuscenes.prediction.input_representation.agents import AgentBoxesWithFadedHistory
+    from nuscenes.prediction.input_representation.combinators import Rasterizer
+    from nuscenes.prediction.input_representation.interface import InputRepresentation
+    from nuscenes.prediction.input_representation.static_layers import StaticLayerRasterizer
+
+    helper = PredictHelper(nusc)
+    rep = InputRepresentation(StaticLayerRasterizer(helper), AgentBoxesWithFadedHistory(helper, seconds_of_history=1),
+                              Rasterizer())
+    s = nusc.sample[10]
+    inst = nusc.get("sample_annotation", s["anns"][0])["instance_token"]
+    img = rep.make_input_representation(inst, s["token"])
+    assert img.shape == (500, 500, 3) and img.any()
 
 
 def _digest(root: Path) -> str:

@@ -189,8 +189,13 @@ def generate_dataset(out_dir: str | os.PathLike, cfg: SynthConfig, progress: boo
         shutil.rmtree(tmp)
     tmp.mkdir()
     try:
+        from vad.synth.world import LOCATIONS
+
         locs_of_scene = scene_locations(cfg)
-        locations = {name: build_location(name, cfg.seed, cfg.tile_size) for name in dict.fromkeys(locs_of_scene)}
+        # every official location gets its map, as in real nuScenes (the devkit's prediction rasterizer opens all
+        # four); a location's map depends only on the seed, whichever scenes use it
+        all_maps = {name: build_location(name, cfg.seed, cfg.tile_size) for name in LOCATIONS}
+        locations = {name: all_maps[name] for name in dict.fromkeys(locs_of_scene)}
         writer = DatasetWriter(tmp, cfg.version, cfg.seed, rig(cfg.image_size), cfg.image_size, cfg.jpeg_quality)
         keyframes = redraws = unsafe = 0
         jobs = [(tmp, cfg, i, locs_of_scene[i]) for i in range(cfg.scenes)]
@@ -218,7 +223,7 @@ def generate_dataset(out_dir: str | os.PathLike, cfg: SynthConfig, progress: boo
             if workers > 1:
                 pool.shutdown(cancel_futures=True)
         bar.close()
-        for name, loc in locations.items():
+        for name, loc in all_maps.items():
             write_json(build_map_json(loc, cfg.seed), tmp / "maps" / "expansion" / f"{name}.json")
             write_mask(loc, tmp / writer.map_filename(name))
         meta = {
@@ -226,7 +231,7 @@ def generate_dataset(out_dir: str | os.PathLike, cfg: SynthConfig, progress: boo
             "frame": "t0 ego frame: rear-axle origin, x forward, y left, z up; yaw counter-clockwise from +x",
             "image_size": list(cfg.image_size),
         }
-        writer.finish({name: _maps_truth(loc) for name, loc in locations.items()},
+        writer.finish({name: _maps_truth(loc) for name, loc in all_maps.items()},
                       split_scenes(writer.scene_names, cfg.val_every), meta)
         if out.exists():
             trash = out.parent / f".{out.name}.old-{os.getpid()}"

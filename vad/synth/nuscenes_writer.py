@@ -239,9 +239,12 @@ class DatasetWriter:
         self.scene_names.extend(part["names"])
 
     def finish(self, maps_truth: dict, splits: dict[str, list[str]], truth_meta: dict) -> None:
-        for loc, logs in self.logs_by_location.items():
+        """`maps_truth` (location -> map truth) names every location whose map is written: each gets a map
+        record, listing the logs of its scenes (none where no scene uses it)."""
+        for loc in maps_truth:
             tok = make_token(self.seed, "map-record", loc)
-            self.t["map"].append({"token": tok, "log_tokens": logs, "category": "semantic_prior",
+            self.t["map"].append({"token": tok, "log_tokens": self.logs_by_location.get(loc, []),
+                                  "category": "semantic_prior",
                                   "filename": f"maps/{tok}.png"})
         table_dir = self.root / self.version
         for name in TABLES:
