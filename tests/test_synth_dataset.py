@@ -164,6 +164,27 @@ def test_maps_load_in_the_devkit(nusc, dataset):
     assert crossings and all(m.extract_polygon(c["polygon_token"]).area > 5 for c in crossings)
 
 
+def test_map_lines_found_in_every_patch_they_cross(nusc, dataset):
+    """`get_records_in_patch` (nodes in the patch) finds every divider that runs through a patch for 5 m or more."""
+    from nuscenes.map_expansion.map_api import NuScenesMap
+    from shapely.geometry import box
+
+    m = NuScenesMap(dataroot=str(dataset), map_name=nusc.get("log", nusc.scene[0]["log_token"])["location"])
+    layers = ("lane_divider", "road_divider")
+    lines = {layer: [(r["token"], m.extract_line(r["line_token"])) for r in getattr(m, layer)] for layer in layers}
+    crossing = 0
+    for s in nusc.sample[::4]:
+        ep = nusc.get("ego_pose", nusc.get("sample_data", s["data"]["LIDAR_TOP"])["ego_pose_token"])
+        x, y = ep["translation"][:2]
+        patch = (x - 30, y - 15, x + 30, y + 15)
+        found = m.get_records_in_patch(patch, list(layers), mode="intersect")
+        for layer in layers:
+            through = {t for t, line in lines[layer] if line.intersection(box(*patch)).length >= 5.0}
+            assert through <= set(found[layer]), layer
+            crossing += len(through)
+    assert crossing > 20
+
+
 def test_prediction_rasterizer_opens_every_map(nusc, dataset):
     """The devkit's prediction input (static layers + agent history) loads the map of every official location."""
     from nuscenes.prediction import PredictHelper

@@ -20,6 +20,7 @@ from vad.synth.world import LocationMap
 
 MAP_VERSION = "1.3"
 MASK_RESOLUTION = 0.1  # [m/px], the devkit's native map-mask resolution
+LINE_NODE_SPACING = 2.0  # [m] most between two nodes of a line: the devkit finds a line in a patch by its nodes
 
 
 class _Geometry:
@@ -43,8 +44,15 @@ class _Geometry:
         return toks
 
     def line(self, pts: np.ndarray) -> str:
+        """A line record through `pts` (N, 2) [m], with nodes added on long pieces (at most LINE_NODE_SPACING
+        apart): `NuScenesMap.get_records_in_patch` keeps a line only if one of its nodes lies in the patch."""
+        pts = np.asarray(pts, dtype=np.float64)
+        dense = [pts[:1]]
+        for a, b in zip(pts[:-1], pts[1:]):
+            n = max(1, int(np.ceil(np.linalg.norm(b - a) / LINE_NODE_SPACING)))
+            dense.append(a + (b - a) * (np.arange(1, n + 1)[:, None] / n))
         t = self._tok("line", len(self.lines))
-        self.lines.append({"token": t, "node_tokens": self.node_list(pts)})
+        self.lines.append({"token": t, "node_tokens": self.node_list(np.concatenate(dense))})
         return t
 
     def polygon(self, exterior: np.ndarray, holes: list[np.ndarray] = ()) -> str:
