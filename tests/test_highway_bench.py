@@ -47,3 +47,21 @@ def test_bench_highway_command_writes_the_summary(tmp_path):
     assert set(s["means"]) == {"intersection / idm + none", "intersection / idm + qp"}
     assert s["means"]["intersection / idm + none"]["intervention_rate"] is None
     assert main(["bench", "highway", "--scenarios", "moon", "--out", str(out)]) == 2
+
+
+def test_the_filter_sees_the_egos_acceleration_and_yaw_rate():
+    from eval.highway.env import make_env
+    from eval.highway.scene import filter_input
+
+    env = make_env("highway")
+    env.reset(seed=1)
+    u = env.unwrapped
+    ego = u.vehicle
+    env.step(np.array([-0.6, 0.2], dtype=np.float32))  # braking, steering left
+    heading, speed = float(ego.heading), float(ego.speed)
+    inp = filter_input(env, np.zeros((6, 2)))
+    u.vehicle.step(0.01)  # highway-env's own integration over 10 ms, with the same action
+    env.close()
+    assert inp.ego.accel == pytest.approx(float(ego.action["acceleration"])) and inp.ego.accel < -1.0
+    assert inp.ego.yaw_rate == pytest.approx((float(ego.heading) - heading) / 0.01, rel=1e-6)
+    assert inp.ego.yaw_rate > 0.0 and inp.ego.speed == pytest.approx(speed)

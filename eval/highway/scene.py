@@ -39,6 +39,16 @@ def _lane_lines(env, ego) -> tuple[list[np.ndarray], list[int]]:
     return lines, labels
 
 
+def ego_motion(ego) -> tuple[float, float]:
+    """The ego's acceleration [m/s^2] and yaw rate [rad/s] as highway-env integrates them: its last action's
+    acceleration, and speed * sin(beta) / (length / 2) with the slip angle beta = atan(tan(steering) / 2)
+    (`Vehicle.step`). The filter's kinematic limits (the jerk from the current acceleration) start there."""
+    action = getattr(ego, "action", None) or {}
+    accel = float(action.get("acceleration", 0.0))
+    beta = math.atan(0.5 * math.tan(float(action.get("steering", 0.0))))
+    return accel, float(ego.speed) * math.sin(beta) / (0.5 * float(ego.LENGTH))
+
+
 def filter_input(env, plan: np.ndarray, dt: float = DT, steps: int = T_FUTURE, with_map: bool = True):
     from safety import EgoState, FilterInput
 
@@ -58,11 +68,13 @@ def filter_input(env, plan: np.ndarray, dt: float = DT, steps: int = T_FUTURE, w
         boxes.append([c[0], c[1], v.LENGTH, v.WIDTH, yaw])
         futs.append(c[None] + t[:, None] * vel[None])
     n = len(boxes)
+    accel, yaw_rate = ego_motion(ego)
     lines, labels = _lane_lines(env, ego) if with_map else ([], [])
     local = tuple(world_to_ego(p, ex, ey, eh) for p in lines)
     return FilterInput(
         plan=np.asarray(plan, dtype=np.float64),
-        ego=EgoState(speed=float(ego.speed), length=float(ego.LENGTH), width=float(ego.WIDTH), rear_axle_to_center=0.0),
+        ego=EgoState(speed=float(ego.speed), accel=accel, yaw_rate=yaw_rate, length=float(ego.LENGTH),
+                     width=float(ego.WIDTH), rear_axle_to_center=0.0),
         dt=dt, agent_boxes=np.asarray(boxes, dtype=np.float64).reshape(n, 5), agent_scores=np.ones(n),
         agent_labels=("car",) * n, mode_trajs=np.asarray(futs, dtype=np.float64).reshape(n, 1, steps, 2),
         mode_probs=np.ones((n, 1)), mode_mask=np.ones((n, 1), bool), map_points=local,
