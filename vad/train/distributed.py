@@ -1,4 +1,5 @@
-"""Process-group set-up for `torchrun` (gloo on CPU, nccl on GPU); the same code runs as one process."""
+"""Process-group set-up for `torchrun` (gloo on CPU; on GPU nccl, and gloo for CPU tensors); the same code
+runs as one process."""
 
 from __future__ import annotations
 
@@ -38,7 +39,9 @@ def init_distributed(device: str = "auto") -> DistInfo:
     else:
         dev = torch.device("cpu")
     if world > 1 and not dist.is_initialized():
-        dist.init_process_group(backend="nccl" if dev.type == "cuda" else "gloo")
+        # on GPUs nccl carries the CUDA tensors (DDP's gradients) and gloo the CPU ones (the loss normalisers,
+        # the time-budget flag): a group of nccl alone has no backend for a CPU tensor
+        dist.init_process_group(backend="cpu:gloo,cuda:nccl" if dev.type == "cuda" else "gloo")
     return DistInfo(rank=rank, world_size=world, local_rank=local, device=dev)
 
 
