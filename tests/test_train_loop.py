@@ -253,3 +253,14 @@ def test_sigterm_is_deferred_once_then_raises():
             time.sleep(0.01)
     assert exit_code(e.value) == 143
     assert signal.getsignal(signal.SIGTERM) == before
+
+
+def test_a_non_finite_loss_is_one_line_naming_the_step_and_the_term(records, tmp_path, capsys):
+    # an lr of 1e30 sends the parameters far out after the first step: the second step's loss is not finite
+    run = tmp_path / "diverged"
+    rc = main(_train_args(records, run, 3, ["train.lr=1e30", "train.ckpt_every=1"]))
+    err = capsys.readouterr().err
+    assert rc == 1, err
+    assert err.startswith("vad train: step ") and "non-finite loss" in err and "term '" in err, err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert load_checkpoint(run / "last.pt")["step"] >= 1  # the last good checkpoint is kept

@@ -22,6 +22,7 @@ from torch.nn.parallel import DistributedDataParallel
 
 from vad.config import Config, config_to_dict
 from vad.config.loader import config_from_dict
+from vad.losses.criterion import NonFiniteLossError
 from vad.train.checkpoint import (
     CheckpointError,
     latest_checkpoint,
@@ -268,7 +269,10 @@ class Trainer:
         self.ddp.train()
         with _autocast(self.cfg, self.info.device):
             pred = self.ddp(batch.inputs)
-            losses = self.criterion(pred, batch.targets)
+            try:
+                losses = self.criterion(pred, batch.targets)
+            except NonFiniteLossError as e:  # the criterion stops on a non-finite total, naming the term
+                raise TrainingError(f"step {self.step}: {e}") from None
         total = losses["total"]
         if not torch.isfinite(total):
             bad = [k for k, v in losses.items() if not torch.isfinite(v).all()]
