@@ -264,3 +264,18 @@ def test_a_non_finite_loss_is_one_line_naming_the_step_and_the_term(records, tmp
     assert err.startswith("vad train: step ") and "non-finite loss" in err and "term '" in err, err
     assert err.count("\n") == 1 and "Traceback" not in err
     assert load_checkpoint(run / "last.pt")["step"] >= 1  # the last good checkpoint is kept
+
+
+@pytest.mark.parametrize("keep", [0, 1])
+def test_keep_checkpoints_is_the_number_of_step_files_left(records, tmp_path, keep):
+    run = tmp_path / f"keep{keep}"
+    assert main(_train_args(records, run, 3, ["train.ckpt_every=1", f"train.keep_checkpoints={keep}"])) == 0
+    assert [p.name for p in sorted(run.glob("step_*.pt"))] == [f"step_{s:07d}.pt" for s in range(4 - keep, 4)]
+    assert load_checkpoint(run / "last.pt")["step"] == 3
+
+
+def test_a_negative_keep_checkpoints_is_refused():
+    from vad.config.loader import ConfigError
+
+    with pytest.raises(ConfigError, match="train.keep_checkpoints"):
+        resolve_config([REPO / "configs/nano.toml"], ["train.keep_checkpoints=-1"])

@@ -37,5 +37,7 @@ class TrainConfig:
             raise ValueError(f"train.batch_size must be >= 1, got {self.batch_size}")
         if self.steps < 0 or self.epochs < 0:
             raise ValueError("train.steps and train.epochs must be >= 0")
+        if self.keep_checkpoints < 0:
+            raise ValueError(f"train.keep_checkpoints must be >= 0, got {self.keep_checkpoints}")
         if self.steps == 0 and self.epochs == 0 and self.time_budget_s <= 0:
             raise ValueError("set train.steps, train.epochs or train.time_budget_s")

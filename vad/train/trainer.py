@@ -246,7 +246,8 @@ class Trainer:
         path = save_checkpoint(self.run_dir / (name or f"step_{self.step:07d}.pt"), payload)
         if name is None:
             link_latest(path, self.run_dir / "last.pt")
-            for old in step_checkpoints(self.run_dir)[: -self.cfg.train.keep_checkpoints]:
+            steps = step_checkpoints(self.run_dir)
+            for old in steps[: len(steps) - self.cfg.train.keep_checkpoints]:  # [:-0] would keep them all
                 old.unlink(missing_ok=True)
         return path
 
