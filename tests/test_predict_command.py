@@ -154,3 +154,15 @@ def test_device_auto_is_the_cpu_without_a_gpu(setup, tmp_path, monkeypatch):
     ckpt, records = setup
     assert _predict(ckpt, records, tmp_path / "p.jsonl", "--device", "auto") == 0
     assert seen == ["cpu"] and (tmp_path / "p.jsonl").stat().st_size > 0
+
+
+def test_set_changes_only_the_keys_it_names_on_top_of_the_checkpoints_config(setup, tmp_path):
+    ckpt, _ = setup
+    cfg = resolve_config([REPO / "configs/nano.toml"], [*SMALL, "predict.max_agents=5", "filter.backend=nlp"])
+    path = save_checkpoint(tmp_path / "c.pt", {"model": build_model(cfg).state_dict(), "step": 0,
+                                               "config": config_to_dict(cfg)})
+    _, plain, _ = predictor.load_model(path)
+    assert plain.predict.max_agents == 5 and plain.filter.backend == "nlp"
+    _, changed, _ = predictor.load_model(path, sets=["predict.max_map=3"])
+    assert changed.predict.max_map == 3
+    assert changed.predict.max_agents == 5 and changed.filter.backend == "nlp"  # the checkpoint's, kept

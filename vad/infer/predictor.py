@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
@@ -34,7 +34,7 @@ def load_model(ckpt_path: str | Path, device: torch.device | str = "cpu", sets: 
     The architecture comes from the checkpoint's saved config; `sets` may override only the sections that do
     not change the network (predict, filter, eval).
     """
-    from vad.config.loader import resolve_config
+    from vad.config.loader import config_from_dict, config_to_dict, resolve_config
     from vad.model import build_model
     from vad.train.checkpoint import load_checkpoint
     from vad.train.trainer import config_from_checkpoint
@@ -45,8 +45,12 @@ def load_model(ckpt_path: str | Path, device: torch.device | str = "cpu", sets: 
         bad = [s for s in sets if s.split(".", 1)[0] not in ("predict", "filter", "eval")]
         if bad:
             raise ValueError(f"--set {bad[0]}: only predict.*, filter.* and eval.* may change at inference")
-        over = resolve_config([], sets)
-        cfg = replace(cfg, predict=over.predict, filter=over.filter, eval=over.eval)
+        over = config_to_dict(resolve_config([], sets))  # checks each key and value
+        merged = config_to_dict(cfg)
+        for s in sets:  # the keys named, on top of the checkpoint's values (these sections are flat)
+            section, key = s.split("=", 1)[0].strip().split(".", 1)
+            merged[section][key] = over[section][key]
+        cfg = config_from_dict(merged, "--set " + " --set ".join(sets))
     model = build_model(cfg)
     model.load_state_dict(ckpt["model"])
     model.to(device).eval()
