@@ -166,3 +166,21 @@ def test_set_changes_only_the_keys_it_names_on_top_of_the_checkpoints_config(set
     _, changed, _ = predictor.load_model(path, sets=["predict.max_map=3"])
     assert changed.predict.max_map == 3
     assert changed.predict.max_agents == 5 and changed.filter.backend == "nlp"  # the checkpoint's, kept
+
+
+def test_a_checkpoint_trained_from_backbone_weights_predicts_without_that_file(setup, tmp_path, capsys):
+    # the checkpoint holds every weight: the file the backbone started from (another machine's path, or one
+    # since moved) is not needed to read it back
+    import torch
+    import torchvision
+
+    _, records = setup
+    start = tmp_path / "r18.pt"
+    torch.save(torchvision.models.resnet18(weights=None).state_dict(), start)
+    trained = resolve_config([REPO / "configs/nano.toml"], [*SMALL, f'model.backbone_weights="{start}"'])
+    path = save_checkpoint(tmp_path / "c.pt", {"model": build_model(trained).state_dict(), "step": 0,
+                                               "config": config_to_dict(trained)})
+    start.unlink()
+    assert _predict(path, records, tmp_path / "p.jsonl") == 0, capsys.readouterr().err
+    _, loaded, _ = predictor.load_model(path)
+    assert loaded.model.backbone_weights == str(start)  # the saved config is reported as it was

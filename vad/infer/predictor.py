@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import torch
@@ -51,7 +51,9 @@ def load_model(ckpt_path: str | Path, device: torch.device | str = "cpu", sets: 
             section, key = s.split("=", 1)[0].strip().split(".", 1)
             merged[section][key] = over[section][key]
         cfg = config_from_dict(merged, "--set " + " --set ".join(sets))
-    model = build_model(cfg)
+    # every weight comes from the checkpoint: the file the backbone started from is not read (it may be on
+    # another machine, or moved since)
+    model = build_model(replace(cfg, model=replace(cfg.model, backbone_weights="")))
     model.load_state_dict(ckpt["model"])
     model.to(device).eval()
     return model, cfg, int(ckpt["step"])
