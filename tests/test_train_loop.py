@@ -279,3 +279,20 @@ def test_a_negative_keep_checkpoints_is_refused():
 
     with pytest.raises(ConfigError, match="train.keep_checkpoints"):
         resolve_config([REPO / "configs/nano.toml"], ["train.keep_checkpoints=-1"])
+
+
+def test_losses_are_computed_in_fp32_after_a_bf16_forward_pass(records, tmp_path, monkeypatch):
+    from vad.losses.criterion import Criterion
+
+    seen = []
+    forward = Criterion.forward
+
+    def recording(self, pred, targets):
+        seen.append({t.dtype for t in (pred.boxes, pred.motion, pred.plans, pred.plan, pred.map_points,
+                                       *pred.aux["agent_codes"])})
+        seen.append(torch.is_autocast_cpu_enabled())
+        return forward(self, pred, targets)
+
+    monkeypatch.setattr(Criterion, "forward", recording)
+    assert main(_train_args(records, tmp_path / "bf16", 1, ["train.amp=bf16"])) == 0
+    assert seen[0] == {torch.float32} and seen[1] is False

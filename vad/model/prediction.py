@@ -6,8 +6,9 @@ Q_m map queries, P points per polyline, C commands (vad.conventions.Command orde
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 
+import torch
 from torch import Tensor
 
 
@@ -23,3 +24,19 @@ class Prediction:
     plan: Tensor  # (B, T_f, 2) [m] the plan for each sample's given command
     bev: Tensor | None = None  # (B, D, H_bev, W_bev) BEV features, for plots
     aux: dict[str, object] = field(default_factory=dict)  # named intermediates, deep supervision
+
+    def float32(self) -> Prediction:
+        """This prediction with every floating tensor (aux's lists and dicts included) in fp32: the losses
+        are computed in fp32 after a bf16-autocast forward pass (bf16 keeps 8 bits of mantissa, so a
+        position of 10-20 m is on a 0.06-0.12 m grid)."""
+        return replace(self, **{f.name: _float32(getattr(self, f.name)) for f in fields(self)})
+
+
+def _float32(x):
+    if isinstance(x, Tensor):
+        return x.float() if x.is_floating_point() and x.dtype != torch.float32 else x
+    if isinstance(x, dict):
+        return {k: _float32(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return type(x)(_float32(v) for v in x)
+    return x

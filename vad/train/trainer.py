@@ -270,10 +270,12 @@ class Trainer:
         self.ddp.train()
         with _autocast(self.cfg, self.info.device):
             pred = self.ddp(batch.inputs)
-            try:
-                losses = self.criterion(pred, batch.targets)
-            except NonFiniteLossError as e:  # the criterion stops on a non-finite total, naming the term
-                raise TrainingError(f"step {self.step}: {e}") from None
+        # the losses in fp32 outside autocast, as the code base computes them: the matching costs, box and
+        # plan offsets and constraint hinges of a bf16 prediction would sit on a 0.06-0.12 m grid at 10-20 m
+        try:
+            losses = self.criterion(pred.float32(), batch.targets)
+        except NonFiniteLossError as e:  # the criterion stops on a non-finite total, naming the term
+            raise TrainingError(f"step {self.step}: {e}") from None
         total = losses["total"]
         if not torch.isfinite(total):
             bad = [k for k, v in losses.items() if not torch.isfinite(v).all()]
