@@ -296,3 +296,33 @@ def test_losses_are_computed_in_fp32_after_a_bf16_forward_pass(records, tmp_path
     monkeypatch.setattr(Criterion, "forward", recording)
     assert main(_train_args(records, tmp_path / "bf16", 1, ["train.amp=bf16"])) == 0
     assert seen[0] == {torch.float32} and seen[1] is False
+
+
+def test_resume_refuses_optimizer_settings_it_would_ignore_and_names_other_changes(records, reference_run,
+                                                                                   tmp_path, capsys):
+    run = tmp_path / "changed"
+    shutil.copytree(reference_run, run)
+    # the restored optimizer carries the checkpoint's lr: a new one would silently not apply
+    rc = main(_train_args(records, run, STEPS + 1, ["train.lr=0.002"]) + ["--resume"])
+    err = capsys.readouterr().err
+    assert rc == 1 and "train.lr: checkpoint 0.001 vs run 0.002" in err and "would be ignored" in err, err
+    # more steps take effect, and the warning says the run is no longer the uninterrupted one
+    assert main(_train_args(records, run, STEPS + 1) + ["--resume"]) == 0
+    err = capsys.readouterr().err
+    assert f"resuming with train.steps {STEPS} -> {STEPS + 1}" in err, err
+    assert load_checkpoint(run / "last.pt")["step"] == STEPS + 1
+
+
+def test_tensorboard_lr_is_the_lr_each_step_used(records, reference_run):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    from vad.train.schedule import lr_factor
+
+    cfg = load_checkpoint(reference_run / "last.pt")["config"]["train"]
+    acc = EventAccumulator(str(reference_run / "tb"))
+    acc.Reload()
+    logged = {e.step: e.value for e in acc.Scalars("lr")}
+    train_cfg = resolve_config([REPO / "configs/nano.toml"], [f"train.steps={STEPS}"]).train
+    # step s (1-based, as losses.jsonl) ran at the schedule's factor of optimizer step s - 1
+    expected = {s: cfg["lr"] * lr_factor(s - 1, STEPS, train_cfg) for s in range(1, STEPS + 1)}
+    assert logged == pytest.approx(expected, rel=1e-6)

@@ -41,6 +41,13 @@ from vad.train.schedule import build_optimizer, build_scheduler
 
 # config sections that must agree between a checkpoint and the run that resumes or evaluates it
 ARCHITECTURE_SECTIONS = ("model", "data")
+# train keys that --resume takes from the checkpoint (the restored optimizer's parameter groups and the
+# scheduler's base lrs carry them): a run that changes one is refused, since its value would be ignored
+RESTORED_TRAIN_KEYS = ("lr", "weight_decay", "adam_eps", "backbone_lr_mult")
+# train keys that take effect on --resume but change the data order, the schedule or the steps, so the
+# resumed run is no longer the uninterrupted one: a changed value is named in a warning
+TRAJECTORY_TRAIN_KEYS = ("batch_size", "steps", "epochs", "time_budget_s", "warmup_steps", "warmup_ratio",
+                         "min_lr_ratio", "warmup_fraction", "grad_clip", "amp", "split", "subset")
 
 
 class TrainingError(RuntimeError):
@@ -164,6 +171,7 @@ class Trainer:
         per_epoch = self.sampler.batches_per_epoch
         self.total_steps = cfg.train.steps or cfg.train.epochs * per_epoch
         self.elapsed_s = 0.0  # training time of earlier (resumed) processes [s]
+        self.step_lr = 0.0  # the main group's lr at the last optimizer step (TensorBoard "lr" at that step)
         self._started = time.monotonic()
         progress = None
         if self.total_steps == 0:  # bounded by time alone: the lr follows the elapsed fraction of the budget
@@ -203,6 +211,17 @@ class Trainer:
         diff = config_mismatch(config_to_dict(self.cfg), ckpt["config"])
         if diff:
             raise TrainingError(f"{last}: the config does not match the checkpoint:\n  " + "\n  ".join(diff))
+        now, then = config_to_dict(self.cfg).get("train", {}), ckpt["config"].get("train", {})
+        changed = [k for k in sorted(set(now) | set(then)) if now.get(k) != then.get(k)]
+        ignored = [f"train.{k}: checkpoint {then.get(k)!r} vs run {now.get(k)!r}" for k in changed
+                   if k in RESTORED_TRAIN_KEYS]
+        if ignored:
+            raise TrainingError(f"{last}: --resume restores the optimizer with the checkpoint's values, so these "
+                                "changes would be ignored (train a new run to change them):\n  " + "\n  ".join(ignored))
+        moved = [f"train.{k} {then.get(k)!r} -> {now.get(k)!r}" for k in changed if k in TRAJECTORY_TRAIN_KEYS]
+        if moved and self.info.is_main:
+            print(f"vad train: resuming with {', '.join(moved)}: the run goes on with the new values and no longer "
+                  "matches an uninterrupted run", file=sys.stderr)
         self.model.load_state_dict(ckpt["model"])
         self.optimizer.load_state_dict(ckpt["optimizer"])
         self.scheduler.load_state_dict(ckpt["scheduler"])
@@ -283,6 +302,7 @@ class Trainer:
         self.optimizer.zero_grad(set_to_none=True)
         total.backward()
         torch.nn.utils.clip_grad_norm_(self.model.parameters(), self.cfg.train.grad_clip)
+        self.step_lr = float(self.optimizer.param_groups[0]["lr"])  # the lr this step used (logged with it)
         self.optimizer.step()
         self.scheduler.step()
         self.step += 1
@@ -347,7 +367,7 @@ class Trainer:
                     if self.writer is not None:
                         for k, v in losses.items():
                             self.writer.add_scalar(f"loss/{k}", v, self.step)
-                        self.writer.add_scalar("lr", self.scheduler.get_last_lr()[0], self.step)
+                        self.writer.add_scalar("lr", self.step_lr, self.step)
                         dt = max(time.monotonic() - t0, 1e-9)
                         self.writer.add_scalar("samples_per_s",
                                                self.cfg.train.batch_size * self.info.world_size / dt, self.step)
