@@ -158,3 +158,18 @@ def test_bad_manifest_errors_name_the_file(tmp_path, content, message):
     with pytest.raises(RecordFormatError) as e:
         load_manifest(tmp_path)
     assert message in str(e.value) and "manifest.json" in str(e.value)
+
+
+@pytest.mark.parametrize("token", ["../../escaped", "/tmp/escaped", "a/b", "..", "", "a\\b"])
+def test_a_token_that_is_not_a_plain_name_never_leaves_the_records_folder(tmp_path, token):
+    rec = make_record()
+    rec.sample_token = token
+    with pytest.raises(RecordFormatError, match="field 'sample_token'.*not a plain file name"):
+        save_record(tmp_path / "r.npz", rec)
+    with pytest.raises(RecordFormatError, match="not a plain file name"):
+        record_path(tmp_path / "records_dir", token)
+    (tmp_path / "manifest.json").write_text(json.dumps(
+        {"format_version": FORMAT_VERSION, "source": "x", "version": "v", "dataroot": "", "splits": {"val": [token]}}))
+    with pytest.raises(RecordFormatError, match="manifest.json: field 'splits.val' holds the sample token"):
+        load_manifest(tmp_path)
+    assert [p.name for p in tmp_path.iterdir()] == ["manifest.json"]

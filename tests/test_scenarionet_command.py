@@ -45,3 +45,28 @@ def test_refused_file_stops_before_the_manifest(tmp_path, capsys):
     assert main(["data", "scenarionet", "--input", str(bad.parent), "--out", str(out)]) == 2
     assert "evil.pkl" in capsys.readouterr().err
     assert not (out / "manifest.json").exists()
+
+
+def _tiny_scenario(scenario_id: str) -> dict:
+    """A 10-frame ScenarioNet scenario: the ego driving straight at 5 m/s, no agents, no map."""
+    t = 10
+    pos = np.stack([np.arange(t) * 0.5, np.zeros(t), np.zeros(t)], axis=1)
+    ego = {"type": "VEHICLE", "metadata": {}, "state": {
+        "position": pos, "heading": np.zeros(t), "velocity": np.tile([5.0, 0.0], (t, 1)), "valid": np.ones(t),
+        "length": np.full((t, 1), 4.0), "width": np.full((t, 1), 1.8), "height": np.full((t, 1), 1.5)}}
+    return {"metadata": {"sdc_id": "ego", "sample_rate": 0.1, "scenario_id": scenario_id}, "length": t,
+            "tracks": {"ego": ego}, "map_features": {}}
+
+
+def test_a_scenario_id_naming_another_folder_writes_nothing_outside(tmp_path, capsys):
+    src = tmp_path / "in" / "evil.pkl"
+    src.parent.mkdir()
+    src.write_bytes(pickle.dumps(_tiny_scenario("../../../escaped")))
+    out = tmp_path / "deep" / "records"
+    assert main(["data", "scenarionet", "--input", str(src), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "evil.pkl" in err and "sample_token" in err and "not a plain file name" in err
+    assert not list(tmp_path.rglob("escaped*")) and not out.exists()
+    src.write_bytes(pickle.dumps(_tiny_scenario("scene-ok")))  # the same scenario with a plain id converts
+    assert main(["data", "scenarionet", "--input", str(src), "--out", str(out), "--quiet"]) == 0
+    assert RecordStore(out).tokens("all")[0] == "scene-ok_kf00"

@@ -17,7 +17,14 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from vad.data.record import FORMAT_VERSION, RecordFormatError, SceneRecord, load_record, record_path
+from vad.data.record import (
+    FORMAT_VERSION,
+    RecordFormatError,
+    SceneRecord,
+    load_record,
+    record_path,
+    token_problem,
+)
 
 MANIFEST_NAME = "manifest.json"
 
@@ -83,6 +90,10 @@ def load_manifest(records_dir: str | os.PathLike) -> Manifest:
     for split, tokens in data["splits"].items():
         if not isinstance(tokens, list) or not all(isinstance(t, str) for t in tokens):
             raise RecordFormatError(f"{path}: field 'splits.{split}' must be a list of sample tokens")
+        bad = next((t for t in tokens if token_problem(t)), None)
+        if bad is not None:
+            raise RecordFormatError(f"{path}: field 'splits.{split}' holds the sample token "
+                                    f"{token_problem(bad)}")
     known = {"source", "version", "dataroot", "splits", "format_version", "counts", "extra"}
     unknown = sorted(set(data) - known)
     if unknown:

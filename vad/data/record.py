@@ -74,6 +74,9 @@ class SceneRecord:
         for name in _STR_FIELDS:
             if not isinstance(getattr(self, name), str):
                 raise RecordFormatError(f"{source}: field '{name}' must be a string")
+        problem = token_problem(self.sample_token)
+        if problem:  # the token names the record's file: it must not lead out of the records folder
+            raise RecordFormatError(f"{source}: field 'sample_token' {problem}")
         if not isinstance(self.extra, dict):
             raise RecordFormatError(f"{source}: field 'extra' must be a JSON object")
         return self
@@ -132,8 +135,19 @@ def _check_array(source: str, name: str, value: Any, shape: tuple[int | None, ..
     return arr
 
 
+def token_problem(sample_token: str) -> str | None:
+    """Why `sample_token` cannot name a record file inside a records folder (a path separator, a NUL, or
+    empty / "." / ".."), or None."""
+    if sample_token in ("", ".", "..") or any(c in sample_token for c in "/\\\0"):
+        return f"{sample_token!r} is not a plain file name (it names the record's file)"
+    return None
+
+
 def record_path(records_dir: str | os.PathLike, sample_token: str) -> Path:
-    """Where the record of `sample_token` lives inside a records folder."""
+    """Where the record of `sample_token` lives inside a records folder (never outside it)."""
+    problem = token_problem(sample_token)
+    if problem:
+        raise RecordFormatError(f"{records_dir}: sample token {problem}")
     return Path(records_dir) / "records" / f"{sample_token}{RECORD_SUFFIX}"
 
 
