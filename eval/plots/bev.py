@@ -4,7 +4,7 @@ Drawn in the t0 ego frame with x forward pointing up and y left pointing left (t
 matplotlib's horizontal axis carries y (inverted) and the vertical axis x, both in metres.
 GT map thin grey (boundary solid, divider dashed, crossing dotted), predicted map (score >= 0.5) coloured by class; GT boxes black with dotted futures,
 predicted boxes (score >= 0.5) purple with their most probable mode dashed, those from 0.3 to 0.5 faint
-and dashed without futures; the ego footprint at t0 filled;
+and dashed without futures; the ego footprint at t0 filled light grey (no plan's colour);
 the GT ego path, the raw plan and each filtered plan with their footprints at the last waypoint.
 """
 
@@ -23,6 +23,7 @@ MAP_COLOURS = {"divider": "tab:orange", "ped_crossing": "tab:cyan", "boundary": 
 GT_MAP_STYLE = {"divider": ("0.55", "--"), "ped_crossing": ("0.55", ":"), "boundary": ("0.3", "-")}  # thin, grey
 PLAN_COLOURS = ("tab:green", "tab:olive", "tab:pink", "tab:brown", "tab:gray")  # filtered plans, in order
 RAW_COLOUR, GT_COLOUR, PRED_COLOUR = "tab:blue", "black", "tab:purple"
+EGO_COLOUR = "0.75"  # the ego footprint at t0: light grey fill, in no plan's colour (a plan starts inside it)
 
 
 def _xy(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -93,7 +94,7 @@ def draw_bev(
                 ax.plot(*_xy(fut), color=PRED_COLOUR, lw=1.0, ls="--", label=label("pred. future (top mode)"),
                         zorder=5)
     ego0 = ego_boxes(np.zeros((1, 2)))[0]
-    _polygon(ax, box_corners(ego0), fc="tab:green", ec="darkgreen", alpha=0.5, label=label("ego at t0"), zorder=6)
+    _polygon(ax, box_corners(ego0), fc=EGO_COLOUR, ec="0.35", alpha=0.6, label=label("ego at t0"), zorder=6)
     gt = np.asarray(record.ego_future)[np.asarray(record.ego_future_mask, bool)]
     if len(gt):
         ax.plot(*_xy(_with_origin(gt)), color=GT_COLOUR, lw=2.0, marker="x", ms=5, label=label("GT ego path"),
