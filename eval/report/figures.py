@@ -15,14 +15,15 @@ from eval.report.selection import select_samples
 
 
 def _score_text(row: dict[str, Any]) -> str:
-    def num(key: str) -> str:
+    def num(key: str, scale: float = 1.0) -> str:
         v = row.get(key)
-        return f"{v:.2f}" if isinstance(v, float) and math.isfinite(v) else "n/a"
+        return f"{scale * v:.2f}" if isinstance(v, float) and math.isfinite(v) else "n/a"
 
     status = f", {row['status']}" if row.get("status") else ""
     if num("l2_stp3_3s") == "n/a":
         return f"{row['source']}: {row.get('note') or 'not counted'}{status}"
-    return f"{row['source']}: L2 3 s {num('l2_stp3_3s')} m, collision {num('col_box_stp3_3s')}{status}"
+    # collision in percent, as the tables show it (the row holds the fraction of steps)
+    return f"{row['source']}: L2 3 s {num('l2_stp3_3s')} m, collision {num('col_box_stp3_3s', 100.0)} %{status}"
 
 
 def _slug(token: str) -> str:

@@ -25,7 +25,7 @@ def select_samples(
         return []
     mine = [r for r in rows if r["source"] == learned]
     worst = sorted(mine, key=lambda r: (_num(r, "col_box_stp3_3s"), _num(r, "l2_stp3_3s")), reverse=True)
-    worst_list = [(r["token"], f"worst learned plan (collision {_num(r, 'col_box_stp3_3s'):.2f}, "
+    worst_list = [(r["token"], f"worst learned plan (collision {100.0 * _num(r, 'col_box_stp3_3s'):.2f} %, "
                                f"L2 3 s {_num(r, 'l2_stp3_3s'):.2f} m)") for r in worst
                   if _num(r, "l2_stp3_3s") > -math.inf]
     changed_list: list[tuple[str, str]] = []
