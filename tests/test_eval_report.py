@@ -305,3 +305,23 @@ def test_a_predictions_line_that_is_not_json_says_the_column(tmp_path):
         read_predictions(SourceSpec(bad), "learned")
     with pytest.raises(SourceError, match="is a folder, not a file"):
         read_predictions(SourceSpec(tmp_path), "learned")
+
+
+@pytest.mark.parametrize("kind", ["preds", "filtered"])
+def test_a_file_that_shares_no_sample_with_the_main_one_is_refused(world, tmp_path, capsys, kind):
+    """Tokens of another run (another split, renamed samples) would drop the file's row from every table, with
+    only a warning and exit 0: one line naming the file instead."""
+    from vad.cli import main
+
+    base, _ = world
+    src = base / ("preds_variant.jsonl" if kind == "preds" else "filtered_qp.jsonl")
+    other = tmp_path / f"other_{kind}.jsonl"
+    with open(other, "w") as f:
+        for line in map(json.loads, open(src)):
+            f.write(json.dumps({**line, "token": "other" + line["token"]}) + "\n")
+    rc = main(["eval", "--preds", str(base / "preds.jsonl"), f"--{kind}", str(other), "--data", str(base / "records"),
+               "--out", str(tmp_path / "r"), "--no-plots", "--no-detection", "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 1 and len(err.splitlines()) == 1, err
+    assert err.startswith(f"vad eval: {other}: none of its ") and "main predictions file" in err
+    assert not (tmp_path / "r" / "rows.csv").exists()

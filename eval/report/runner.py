@@ -114,6 +114,12 @@ def run_eval(
     missing = [t for t in main.tokens if token_problem(t) or not store.path(t).is_file()]  # '../x': no record
     if missing:
         raise SourceError(f"{main.path}: {len(missing)} tokens have no record in {records_dir}, e.g. {missing[0]!r}")
+    for s in sources[1:]:  # a file of other samples would drop out of every table, leaving only a warning
+        held = s.preds.lines if s.kind == KIND_LEARNED else (s.filtered.plans if s.kind == KIND_FILTERED else None)
+        if held is not None and not any(t in held for t in main.tokens):
+            path = s.filtered.path if s.filtered else s.preds.path
+            raise SourceError(f"{path}: none of its {len(held)} samples is in the main predictions file {main.path} "
+                              f"(e.g. {next(iter(held))!r}); the report scores the main file's samples")
     learned = [s for s in sources if s.kind == KIND_LEARNED]
     acc = {s.label: PerceptionAccumulator.create(cfg) for s in learned}
     rows: list[dict[str, Any]] = []
