@@ -151,3 +151,63 @@ def test_missing_field_and_garbage_are_clear_errors(tmp_path):
     junk.write_bytes(b"not a pickle")
     with pytest.raises(ScenarioFormatError, match="junk.pkl"):
         load_scenario(junk)
+
+
+class _Call:
+    """Pickles as the call `func(*args)`: what a crafted file can ask of an allowed global."""
+
+    def __init__(self, func, args):
+        self.func, self.args = func, args
+
+    def __reduce__(self):
+        return (self.func, self.args)
+
+
+_GIB = 2**30
+_BUILD_OBJECT_ARRAY = (  # an empty array given object items and too few of them: numpy leaves dangling pointers
+    b"\x80\x02cnumpy.core.multiarray\n_reconstruct\ncnumpy\nndarray\nK\x00\x85C\x01b\x87R"
+    b"(K\x01K\x03\x85cnumpy\ndtype\nX\x02\x00\x00\x00O8\x89\x88\x87R\x89]K\x01atb."
+)
+_BUILD_OBJECT_FLAGS = (  # a plain 8-byte void dtype whose state claims object items
+    b"\x80\x02cnumpy\ndtype\nX\x02\x00\x00\x00V8\x89\x88\x87R(K\x03X\x01\x00\x00\x00|NNNK\x08K\x01K?tb."
+)
+
+
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        (b"cbuiltins\nbytearray\n(J" + _GIB.to_bytes(4, "little") + b"tR.", "bytearray"),  # 29 bytes -> 1 GiB
+        (pickle.dumps(_Call(np.core.multiarray._reconstruct, (np.ndarray, (_GIB,), b"b")), protocol=2), "_reconstruct"),
+        (pickle.dumps(_Call(np.ndarray, ((_GIB,),)), protocol=2), "numpy.ndarray called"),
+        (b"\x80\x02cnumpy\nndarray\nJ" + _GIB.to_bytes(4, "little") + b"\x85\x85\x81.", "ndarray.__new__"),
+        (pickle.dumps(_Call(np.core.multiarray.scalar, (np.dtype(f"U{_GIB // 4}"),)), protocol=2), "scalar"),
+        (pickle.dumps({"a": np.array([1, "x"], dtype=object)}, protocol=4), "dtype object"),
+        (_BUILD_OBJECT_ARRAY, "dtype object"),
+        (_BUILD_OBJECT_FLAGS, "its items are Python objects"),
+    ],
+    ids=["bytearray-size", "reconstruct-size", "ndarray-call", "ndarray-new", "scalar-size", "object-array",
+         "object-state", "object-flags"],
+)
+def test_calls_numpy_never_makes_are_refused(tmp_path, data, message):
+    """A few bytes must not allocate an array of a size they merely name, nor build object items."""
+    path = tmp_path / "crafted.pkl"
+    path.write_bytes(data)
+    with pytest.raises(ScenarioFormatError) as e:
+        safe_load_pickle(path)
+    assert str(path) in str(e.value) and message in str(e.value)
+
+
+def test_numpy_and_builtin_values_still_load(tmp_path):
+    value = {"f": np.arange(6.0).reshape(2, 3)[:, ::2], "fortran": np.asfortranarray(np.ones((2, 3), np.float32)),
+             "b": np.array([True, False]), "i": np.int64(3), "x": np.float64(2.5), "s": "str", "set": {1, 2},
+             "fs": frozenset({3}), "ba": bytearray(b"ab"), "t": (1, None), "l": [1.5], "u": np.array(["ab"])}
+    for protocol in (2, 4):  # (protocol 2 names builtins '__builtin__', refused as before: numbers only here)
+        path = tmp_path / f"ok{protocol}.pkl"
+        path.write_bytes(pickle.dumps(value if protocol > 2 else {k: value[k] for k in "f b i x".split()},
+                                      protocol=protocol))
+        back = safe_load_pickle(path)
+        for k, v in back.items():
+            if isinstance(v, np.ndarray):
+                np.testing.assert_array_equal(v, value[k], err_msg=k)
+            else:
+                assert v == value[k], k

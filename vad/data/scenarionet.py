@@ -2,7 +2,8 @@
 
 ScenarioNet's "scenario description" is a pickled dict holding numpy arrays. Unpickling runs code named by
 the file, so `load_scenario` uses `SafeUnpickler`, which admits only plain builtin containers and numpy's
-array-reconstruction globals and refuses everything else with an error naming the file and the global.
+array-reconstruction globals, called only as numpy's own pickles call them (so memory stays proportional to
+the file, and no array holds Python objects), and refuses everything else with an error naming the file.
 
 Facts about the nuScenes files (checked on the ten v1.0-mini scenes in ../shared/data):
 - frames are at 10 Hz; every 5th frame (0, 5, 10, ...) is an original 2 Hz nuScenes keyframe annotation, the
@@ -96,12 +97,30 @@ _ALLOWED_GLOBALS = frozenset(
 )
 
 
-class SafeUnpickler(pickle.Unpickler):
-    """An unpickler that builds only builtin containers and numpy arrays; any other global is refused."""
+_RECONSTRUCT = frozenset({("numpy.core.multiarray", "_reconstruct"), ("numpy._core.multiarray", "_reconstruct")})
+_SCALAR = frozenset({("numpy.core.multiarray", "scalar"), ("numpy._core.multiarray", "scalar")})
+# dtype flags of items that are Python objects or pointers (numpy's NPY_ITEM_REFCOUNT, NPY_LIST_PICKLE,
+# NPY_ITEM_IS_POINTER, NPY_USE_GETITEM, NPY_USE_SETITEM): numpy fills such arrays from a pickle unchecked
+# (a short item list leaves dangling pointers: a crash), and no number array has them
+_OBJECT_DTYPE_FLAGS = 0x01 | 0x02 | 0x04 | 0x20 | 0x40
+_CONTAINERS = (dict, list, tuple, set, frozenset, bytearray)
+
+
+class SafeUnpickler(pickle._Unpickler):
+    """An unpickler that builds only builtin containers and numpy arrays; any other global is refused.
+
+    It is the pure-Python unpickler (as fast here: the arrays are single byte strings), so that every call
+    and every state the file asks for is checked as well: numpy's globals are called only the way numpy's
+    own pickles call them (an empty array then filled from the file's bytes, a scalar from its bytes), never
+    for an array of a size the file merely names, nor with Python-object items; `bytearray` only from bytes.
+    Memory stays proportional to the file's size."""
+
+    dispatch = dict(pickle._Unpickler.dispatch)
 
     def __init__(self, file: io.BufferedIOBase, source: str):
         super().__init__(file)
         self.source = source
+        self._numpy = {}  # the allowed numpy functions this file named: function -> its global name
 
     def find_class(self, module: str, name: str) -> Any:
         if (module, name) not in _ALLOWED_GLOBALS:
@@ -109,7 +128,71 @@ class SafeUnpickler(pickle.Unpickler):
                 f"{self.source}: refused to unpickle the global '{module}.{name}' "
                 "(only builtin containers and numpy arrays are allowed)"
             )
-        return super().find_class(module, name)
+        found = super().find_class(module, name)
+        if (module, name) in _RECONSTRUCT | _SCALAR:
+            self._numpy[found] = (module, name)
+        return found
+
+    def _refuse(self, what: str) -> None:
+        raise ScenarioFormatError(f"{self.source}: refused to unpickle {what} (not how numpy or Python pickle it)")
+
+    def _check_call(self, func: Any, args: Any) -> None:
+        """Refuse a call of an allowed global that numpy's and Python's own pickles never make."""
+        if not isinstance(args, tuple):
+            self._refuse(f"a call of {getattr(func, '__name__', type(func).__name__)} without an argument tuple")
+        name = self._numpy.get(func, (None, None))
+        if func is np.ndarray:
+            self._refuse("an array of a size the file only names (numpy.ndarray called)")
+        if name in _RECONSTRUCT and not (len(args) == 3 and args[0] is np.ndarray and isinstance(args[1], tuple)
+                                         and args[1] == (0,)):
+            self._refuse("numpy's _reconstruct of a non-empty or non-ndarray array")
+        if name in _SCALAR and not (len(args) == 2 and isinstance(args[1], bytes)):
+            self._refuse("a numpy scalar that is not read from the file's bytes")
+        if func is bytearray and not (args == () or (len(args) == 1 and isinstance(args[0], bytes))
+                                      or (len(args) == 2 and all(isinstance(a, str) for a in args))):
+            self._refuse("a bytearray that is not made from bytes")
+
+    def _check_made(self, obj: Any) -> Any:
+        if isinstance(obj, np.dtype) and obj.flags & _OBJECT_DTYPE_FLAGS:
+            self._refuse(f"the numpy dtype {obj} (its items are Python objects)")
+        return obj
+
+    def load_reduce(self) -> None:
+        self._check_call(self.stack[-2], self.stack[-1])
+        super().load_reduce()
+        self._check_made(self.stack[-1])
+
+    def _instantiate(self, klass: Any, args: Any) -> None:  # protocol 0-1 INST / OBJ
+        self._check_call(klass, tuple(args) if isinstance(args, list) else args)
+        super()._instantiate(klass, args)
+        self._check_made(self.stack[-1])
+
+    def load_newobj(self) -> None:  # cls.__new__(cls, *args): builtin containers only
+        if not any(self.stack[-2] is c for c in _CONTAINERS):
+            self._refuse(f"{getattr(self.stack[-2], '__name__', '?')}.__new__")
+        super().load_newobj()
+
+    def load_newobj_ex(self) -> None:
+        if not any(self.stack[-3] is c for c in _CONTAINERS):
+            self._refuse(f"{getattr(self.stack[-3], '__name__', '?')}.__new__")
+        super().load_newobj_ex()
+
+    def load_build(self) -> None:
+        inst, state = self.stack[-2], self.stack[-1]
+        if isinstance(inst, np.ndarray):  # numpy's state: ([version,] shape, dtype, is_fortran, raw bytes)
+            ok = isinstance(state, tuple) and len(state) in (4, 5) and isinstance(state[-1], (bytes, bytearray))
+            dtype = state[-3] if ok else None
+            if not isinstance(dtype, np.dtype) or dtype.flags & _OBJECT_DTYPE_FLAGS:
+                self._refuse("a numpy array whose state is not a number array's raw bytes")
+        elif not isinstance(inst, np.dtype):
+            self._refuse(f"the state of a {type(inst).__name__}")
+        super().load_build()
+        self._check_made(inst)
+
+    dispatch[pickle.REDUCE[0]] = load_reduce
+    dispatch[pickle.NEWOBJ[0]] = load_newobj
+    dispatch[pickle.NEWOBJ_EX[0]] = load_newobj_ex
+    dispatch[pickle.BUILD[0]] = load_build
 
 
 def safe_load_pickle(path: str | os.PathLike) -> Any:
