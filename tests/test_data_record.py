@@ -173,3 +173,16 @@ def test_a_token_that_is_not_a_plain_name_never_leaves_the_records_folder(tmp_pa
     with pytest.raises(RecordFormatError, match="manifest.json: field 'splits.val' holds the sample token"):
         load_manifest(tmp_path)
     assert [p.name for p in tmp_path.iterdir()] == ["manifest.json"]
+
+
+def test_a_header_naming_a_huge_array_is_a_clear_error(tmp_path):
+    import zipfile
+
+    from numpy.lib import format as npy_format
+
+    header = io.BytesIO()
+    npy_format.write_array_header_1_0(header, {"descr": "<f8", "fortran_order": False, "shape": (10**13,)})
+    with zipfile.ZipFile(tmp_path / "huge.npz", "w") as z:  # a few bytes that name 80 TB of floats
+        z.writestr("meta.npy", header.getvalue())
+    with pytest.raises(RecordFormatError, match="huge.npz: not a readable record"):
+        load_record(tmp_path / "huge.npz")

@@ -177,7 +177,7 @@ def load_record(path: str | os.PathLike) -> SceneRecord:
     try:
         with np.load(path, allow_pickle=False) as z:
             data = {k: z[k] for k in z.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, MemoryError) as e:  # MemoryError: a header's shape
         raise RecordFormatError(f"{path}: not a readable record ({type(e).__name__}: {e})") from e
     if "meta" not in data:
         raise RecordFormatError(f"{path}: field 'meta' missing")
