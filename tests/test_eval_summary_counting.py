@@ -26,3 +26,27 @@ def test_a_sample_whose_future_ends_early_counts_where_its_future_reaches_unless
     assert s["n"] == 2 and s["n_counted"] == (1 if full_only else 2)
     assert s["l2_stp3_1s"] == pytest.approx(1.0) and s["l2_stp3_3s"] == pytest.approx(1.0)
     assert np.isnan(rows[1]["l2_stp3_3s"]) and (np.isnan(rows[1]["l2_stp3_1s"]) == full_only)
+
+
+@pytest.mark.parametrize("full_only", [True, False])
+def test_the_report_says_which_samples_n_and_the_filter_columns_count(full_only):
+    """n is the planning columns' count; the filter columns count every filtered line (a sample without a full GT
+    future too), and without full futures only, a later horizon counts fewer samples than n."""
+    from pathlib import Path
+
+    from eval.report.markdown import report_markdown
+    from eval.report.scoring import KIND_FILTERED
+
+    rows = [_row(6, full_only), _row(4, full_only)]
+    for r in rows:
+        r.update(status="solved", intervened=1, solve_ms=2.0, deviation_mean_m=0.5, deviation_max_m=0.5)
+    keys = ["l2_stp3_1s", "l2_stp3_2s", "l2_stp3_3s"]
+    planning = {"learned": source_summary(rows, KIND_LEARNED, keys),
+                "filtered (qp)": source_summary(rows, KIND_FILTERED, keys)}
+    summary = {"samples": 2, "records": "r", "sources": {}, "planning": planning, "by_command": {},
+               "by_hazard": {}, "by_variant": {}, "perception": {}, "warnings": [],
+               "config": {"require_full_future": full_only}}
+    text, _ = report_markdown(summary, [], Path("."))
+    assert "count every line of the filtered file" in text and "summary.json `n`: 2 per filtered source" in text
+    assert ("those with a full 3 s GT future" in text) == full_only
+    assert ("a column at 2 or 3 s averages only the samples whose GT future reaches it" in text) == (not full_only)

@@ -15,9 +15,25 @@ occupancy method (`col_occ`: unrotated ego box, steps where the GT trajectory it
 **boundary** / **direction**: the footprint crosses a GT road boundary / the heading differs from a
 GT divider within 2 m by more than 30 deg (the filter verifier's rule). **intervention**: share of the filter's lines whose plan it changed.
 **deviation from raw**: mean waypoint distance [m] between the filtered and the raw (learned) plan.
-**latency**: the filter's wall time per plan [ms], median / 99th percentile. **n**: samples that count
-(a full 3 s GT future, with eval.require_full_future). "expert (GT)" scores the GT ego trajectory itself: the floor. Definitions:
-docs/metrics.md."""
+**latency**: the filter's wall time per plan [ms], median / 99th percentile. {counting} "expert (GT)" scores
+the GT ego trajectory itself: the floor. Definitions: docs/metrics.md."""
+
+
+def _counting_note(summary: dict[str, Any]) -> str:
+    """Which samples the columns average: n (the planning columns) is not what the filter columns count."""
+    if summary.get("config", {}).get("require_full_future", True):
+        n = ("**n**: samples that count for the planning columns: those with a full 3 s GT future "
+             "(eval.require_full_future; summary.json `n_counted`).")
+    else:
+        n = ("**n**: samples that count for the planning columns: those whose GT future reaches 1 s "
+             "(eval.require_full_future = false; summary.json `n_counted`); a column at 2 or 3 s averages only "
+             "the samples whose GT future reaches it, fewer than n where futures end early.")
+    lines = sorted({s["n"] for s in summary["planning"].values() if "status_counts" in s})
+    if not lines:
+        return n
+    count = f"{lines[0]} per filtered source" if len(lines) == 1 else "per source"
+    return (f"{n} **intervention**, **deviation** and **latency** count every line of the filtered file for the "
+            f"report's samples, whether their GT future counts or not (summary.json `n`: {count}).")
 
 
 def _kind_text(source: dict[str, Any]) -> str:
@@ -50,7 +66,7 @@ def report_markdown(summary: dict[str, Any], plots: list[Path], out_dir: Path) -
         "",
         main_table,
         "",
-        COLUMN_NOTES,
+        COLUMN_NOTES.format(counting=_counting_note(summary)),
         "",
         "## UniAD convention (each number at t = the waypoint at t alone)",
         "",
