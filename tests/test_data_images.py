@@ -29,3 +29,20 @@ def test_resized_jpeg_keeps_the_scaled_pixel_geometry(tmp_path, size):
     u = _centroid(np.where(np.arange(w) > 0.8 * w, img[: h // 3].mean(0), 0.0))  # columns, above the row band
     assert v == pytest.approx(820 * h / 900, abs=0.02)
     assert u == pytest.approx(1440 * w / 1600, abs=0.02)
+
+
+def test_an_image_claiming_a_huge_size_is_a_clear_error(tmp_path):
+    """A decompression bomb (a few hundred bytes claiming 900 Mpx) is refused by PIL; the error names the file."""
+    import struct
+    import zlib
+
+    from vad.data.record import RecordFormatError
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    path = tmp_path / "bomb.jpg"
+    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 30000, 30000, 8, 2, 0, 0, 0))
+                     + chunk(b"IDAT", zlib.compress(b"\0" * 100)) + chunk(b"IEND", b""))
+    with pytest.raises(RecordFormatError, match="bomb.jpg: not a readable image"):
+        load_image(path, (320, 180))

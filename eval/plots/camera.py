@@ -31,7 +31,7 @@ def front_camera_image(store: Any, record: Any) -> tuple[np.ndarray, np.ndarray,
         path = store.image_path(record, cam)
         with Image.open(path) as im:
             image = np.asarray(im.convert("RGB"))
-    except (OSError, ValueError):
+    except (OSError, ValueError, Image.DecompressionBombError):
         return None
     scale = np.diag([image.shape[1] / record.image_sizes[cam][0], image.shape[0] / record.image_sizes[cam][1], 1.0])
     return image, ego_to_image(scale @ record.intrinsics[cam], record.cam_to_ego[cam]), path

@@ -27,7 +27,7 @@ def load_image(path: Path, size: tuple[int, int]) -> Tensor:
             drafted = img.draft("RGB", size)
             box = drafted[1] if drafted is not None else None
             rgb = img.convert("RGB").resize(size, Image.BILINEAR, box=box)
-    except OSError as e:
+    except (OSError, Image.DecompressionBombError) as e:  # the bomb: PIL refuses over 2x MAX_IMAGE_PIXELS
         raise RecordFormatError(f"{path}: not a readable image ({e})") from e
     return torch.from_numpy(np.asarray(rgb, dtype=np.uint8).copy()).permute(2, 0, 1).float().div_(255.0)
 
