@@ -16,14 +16,20 @@ def json_lines(path: Path, error: type[Exception] = ValueError) -> Iterator[tupl
         raise error(f"{path}: is a folder, not a file")
     if not path.is_file():
         raise error(f"{path}: no such file")
-    with path.open("r", encoding="utf-8") as f:
-        for n, text in enumerate(f, start=1):
+    with path.open("rb") as f:  # lines decoded one by one, so that bad UTF-8 names its line
+        for n, raw in enumerate(f, start=1):
+            try:
+                text = raw.decode("utf-8")
+            except UnicodeDecodeError as e:
+                raise error(f"{path}:{n}: not UTF-8 text ({e})") from e
             if not text.strip():
                 continue
             try:
                 d = json.loads(text)
             except json.JSONDecodeError as e:
                 raise error(f"{path}:{n}: {json_error(e, text)}") from e
+            except (ValueError, RecursionError) as e:  # numbers beyond the parser's limits, deep nesting
+                raise error(f"{path}:{n}: not readable JSON: {type(e).__name__}: {str(e)[:120]}") from e
             if not isinstance(d, dict):
                 raise error(f"{path}:{n}: expected a JSON object")
             yield n, d

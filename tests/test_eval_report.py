@@ -307,6 +307,24 @@ def test_a_predictions_line_that_is_not_json_says_the_column(tmp_path):
         read_predictions(SourceSpec(tmp_path), "learned")
 
 
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        (b"[" * 100_000 + b"]" * 100_000 + b"\n", r"p\.jsonl:2: not readable JSON: RecursionError"),
+        (b'{"token": ' + b"1" * 5000 + b"}\n", r"p\.jsonl:2: not readable JSON: ValueError: Exceeds the limit"),
+        (b'{"token": "\xff"}\n', r"p\.jsonl:2: not UTF-8 text"),
+    ],
+    ids=["deep-nesting", "long-integer", "not-utf8"],
+)
+def test_a_line_the_parser_cannot_take_is_a_clear_error(tmp_path, content, message):
+    from eval.report.sources import read_predictions
+
+    bad = tmp_path / "p.jsonl"
+    bad.write_bytes(b'{"token": "t", "plan": [[1, 0]], "ego": {"speed": 1.0}}\n' + content)
+    with pytest.raises(SourceError, match=message):
+        read_predictions(SourceSpec(bad), "learned")
+
+
 @pytest.mark.parametrize("kind", ["preds", "filtered"])
 def test_a_file_that_shares_no_sample_with_the_main_one_is_refused(world, tmp_path, capsys, kind):
     """Tokens of another run (another split, renamed samples) would drop the file's row from every table, with
