@@ -1,6 +1,8 @@
 """Which rows count for the report's planning means (eval.report.summary), with and without
 `eval.require_full_future`, scored by the real planning metrics."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -50,3 +52,24 @@ def test_the_report_says_which_samples_n_and_the_filter_columns_count(full_only)
     assert "count every line of the filtered file" in text and "summary.json `n`: 2 per filtered source" in text
     assert ("those with a full 3 s GT future" in text) == full_only
     assert ("a column at 2 or 3 s averages only the samples whose GT future reaches it" in text) == (not full_only)
+
+
+@pytest.mark.parametrize("settings", [{}, {"divider_radius": 3.0, "max_heading_error": math.radians(20.0),
+                                          "rotate_ego": True, "gt_collision_exclusion": "sample"}])
+def test_the_column_notes_state_the_eval_settings_the_report_used(settings):
+    from pathlib import Path
+
+    from eval.report.markdown import report_markdown
+
+    rows = [_row(6, True)]
+    planning = {"learned": source_summary(rows, KIND_LEARNED, ["l2_stp3_1s"])}
+    summary = {"samples": 1, "records": "r", "sources": {}, "planning": planning, "by_command": {},
+               "by_hazard": {}, "by_variant": {}, "perception": {}, "warnings": [],
+               "config": {"require_full_future": True, **settings}}
+    text, _ = report_markdown(summary, [], Path("."))
+    if settings:
+        assert "GT divider within 3 m by more than 20 deg" in text
+        assert "ego box rotated with the plan's heading, samples where the GT trajectory itself collides excluded" in text
+    else:
+        assert "GT divider within 2 m by more than 30 deg" in text
+        assert "unrotated ego box, steps where the GT trajectory itself collides excluded" in text

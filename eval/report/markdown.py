@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -11,12 +12,27 @@ COLUMN_NOTES = """\
 Columns: **L2** [m] between the plan and the GT ego trajectory. **collision, exact boxes** (main
 collision metric): heading-aware oriented-box overlap of the ego footprint (4.084 m x 1.85 m) with the GT
 agents moved along their GT futures (python-fcl, `col_box`). **collision, 0.5 m grid**: the ST-P3 / VAD
-occupancy method (`col_occ`: unrotated ego box, steps where the GT trajectory itself collides excluded).
+occupancy method (`col_occ`: {grid}).
 **boundary** / **direction**: the footprint crosses a GT road boundary / the heading differs from a
-GT divider within 2 m by more than 30 deg (the filter verifier's rule). **intervention**: share of the filter's lines whose plan it changed.
+GT divider within {radius:g} m by more than {heading:g} deg (the filter verifier's rule). **intervention**: share of the filter's lines whose plan it changed.
 **deviation from raw**: mean waypoint distance [m] between the filtered and the raw (learned) plan.
 **latency**: the filter's wall time per plan [ms], median / 99th percentile. {counting} "expert (GT)" scores
 the GT ego trajectory itself: the floor. Definitions: docs/metrics.md."""
+
+
+def _column_notes(summary: dict[str, Any]) -> str:
+    """The notes under the main table, with the eval settings the run used (summary.json `config`)."""
+    cfg = summary.get("config", {})
+    grid = ("ego box rotated with the plan's heading" if cfg.get("rotate_ego", False)
+            else "unrotated ego box")
+    grid += (", samples where the GT trajectory itself collides excluded"
+             if cfg.get("gt_collision_exclusion", "step") == "sample"
+             else ", steps where the GT trajectory itself collides excluded")
+    if cfg.get("grid_resolution", 0.5) != 0.5:
+        grid += f"; cells of {cfg['grid_resolution']:g} m, not the column's 0.5 m"
+    return COLUMN_NOTES.format(grid=grid, radius=cfg.get("divider_radius", 2.0),
+                               heading=math.degrees(cfg.get("max_heading_error", math.radians(30.0))),
+                               counting=_counting_note(summary))
 
 
 def _counting_note(summary: dict[str, Any]) -> str:
@@ -66,7 +82,7 @@ def report_markdown(summary: dict[str, Any], plots: list[Path], out_dir: Path) -
         "",
         main_table,
         "",
-        COLUMN_NOTES.format(counting=_counting_note(summary)),
+        _column_notes(summary),
         "",
         "## UniAD convention (each number at t = the waypoint at t alone)",
         "",
