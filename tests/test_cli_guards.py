@@ -306,3 +306,27 @@ def test_bench_real_on_records_without_the_all_split_says_to_give_one(tmp_path, 
     save_manifest(tmp_path / "rec", Manifest("nuscenes", "v1.0-synth", "", {"train": [], "val": []}))
     _refused(["bench", "real", "--data", str(tmp_path / "rec"), "--out", str(tmp_path / "b"), "--backends", "qp"],
              capsys, "--split all: unknown split 'all'", "['train', 'val']", "give --split")
+
+
+@pytest.mark.parametrize(
+    "argv, flags",
+    [
+        (["filter", "--preds", "{in}", "--out", "{same}"], ("--out", "--preds")),
+        (["filter", "--scenes", "{in}", "--out", "{same}"], ("--out", "--scenes")),
+        (["predict", "--ckpt", "{in}", "--data", "{tmp}", "--out", "{same}"], ("--out", "--ckpt")),
+        (["eval", "--preds", "{in}", "--data", "{tmp}", "--write-oracle-scenes", "{same}"],
+         ("--write-oracle-scenes", "--preds")),
+    ],
+    ids=["filter-preds", "filter-scenes", "predict-ckpt", "eval-oracle"],
+)
+def test_an_output_file_that_is_the_input_is_refused(argv, flags, tmp_path, capsys):
+    """The input (a predictions file, a checkpoint) would be replaced by the output: refused, left as it was."""
+    src = tmp_path / "input.jsonl"
+    src.write_text('{"token": "t"}\n')
+    same = tmp_path / "sub" / ".." / "input.jsonl"  # the same file by another name
+    (tmp_path / "sub").mkdir()
+    args = [a.format(**{"in": src, "same": same, "tmp": tmp_path}) for a in argv]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert f"{flags[0]} {same}: is the input {flags[1]} {src}" in err
+    assert src.read_text() == '{"token": "t"}\n'

@@ -16,3 +16,13 @@ def output_problem(flag: str, path: str | Path, folder: bool = False) -> str | N
     if above is not None and not above.is_dir():
         return f"{flag} {path}: {above} is a file, not a folder"
     return None
+
+
+def input_problem(flag: str, path: str | Path, inputs: dict[str, str | Path]) -> str | None:
+    """Why writing the output file `path` (given with `flag`) would replace one of the command's input files
+    (`inputs`: the flag that names each -> its path), the same file by name or through a link; None otherwise."""
+    out = Path(path).resolve()
+    for given_flag, given in inputs.items():
+        if out == Path(given).resolve():
+            return f"{flag} {path}: is the input {given_flag} {given}; choose another output file"
+    return None

@@ -35,10 +35,11 @@ def run(args: argparse.Namespace) -> int:
     from eval.report import SourceError, parse_spec, run_eval
     from vad.config import resolve_config
     from vad.data.record import RecordFormatError
-    from vad.output_paths import output_problem
+    from vad.output_paths import input_problem, output_problem
 
     if args.write_oracle_scenes:  # checked before the work
-        problem = output_problem("--write-oracle-scenes", args.write_oracle_scenes)
+        problem = output_problem("--write-oracle-scenes", args.write_oracle_scenes) or input_problem(
+            "--write-oracle-scenes", args.write_oracle_scenes, {"--preds": parse_spec(args.preds[0]).path})
     else:
         problem = output_problem("--out", args.out, folder=True) if args.out else None
     if problem:

@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     from safety.poses import trajectory
     from safety.scene_io import count_lines, read_scenes, result_to_json, write_jsonl
     from vad.config import resolve_config
-    from vad.output_paths import output_problem
+    from vad.output_paths import input_problem, output_problem
 
     cfg = resolve_config(args.config, args.set).filter
     if args.backend:
@@ -64,7 +64,8 @@ def run(args: argparse.Namespace) -> int:
     if args.workers < 1:
         print(f"vad filter: --workers {args.workers}: must be >= 1", file=sys.stderr)
         return 2
-    problem = _input_problem(path) or output_problem("--out", args.out)
+    problem = (_input_problem(path) or output_problem("--out", args.out)
+               or input_problem("--out", args.out, {"--scenes" if args.scenes else "--preds": path}))
     if problem:
         print(f"vad filter: {problem}", file=sys.stderr)
         return 2

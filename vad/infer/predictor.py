@@ -64,10 +64,14 @@ def predict(ckpt_path: str | Path, records_dir: str | Path, out_path: str | Path
     from tqdm import tqdm
 
     from vad.data.dataset import RecordDataset, build_dataloader
+    from vad.output_paths import input_problem
 
     out_path = Path(out_path)
     if out_path.is_dir():  # before any work: otherwise found only at the final rename
         raise ValueError(f"{out_path}: is a folder; give the path of the predictions file to write")
+    problem = input_problem("--out", out_path, {"--ckpt": ckpt_path})  # the trained weights, replaced by lines
+    if problem:
+        raise ValueError(problem)
     torch.manual_seed(0)
     model, cfg, step = load_model(ckpt_path, device, cfg_sets)
     split = split or cfg.predict.split
