@@ -122,3 +122,13 @@ def test_preset_path_mistakes_are_named_with_a_hint(tmp_path):
 def test_a_negative_seed_is_refused_by_key():
     with pytest.raises(ConfigError, match=r"seed = -1 must be >= 0"):
         resolve_config([], ["seed=-1"])
+
+
+def test_a_value_nested_too_deeply_is_a_config_error(tmp_path):
+    deep = "[" * 50_000 + "]" * 50_000
+    path = tmp_path / "deep.toml"
+    path.write_text(f"a = {deep}\n")
+    with pytest.raises(ConfigError, match="deep.toml: not valid TOML: arrays or tables nested too deeply"):
+        resolve_config([path])
+    with pytest.raises(ConfigError, match="--set: 'train.lr' has a value nested too deeply"):
+        resolve_config(sets=[f"train.lr={deep}"])

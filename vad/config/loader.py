@@ -125,6 +125,8 @@ def _parse_set(item: str) -> tuple[list[str], Any]:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw  # bare words are strings: --set filter.backend=qp
+    except RecursionError as e:
+        raise ConfigError(f"--set: '{key}' has a value nested too deeply to read") from e
     return key.split("."), value
 
 
@@ -153,6 +155,8 @@ def resolve_config(presets: list[str | Path] | None = None, sets: list[str] | No
             raise ConfigError(f"{path}: cannot be read ({e.strerror})") from e
         except tomllib.TOMLDecodeError as e:
             raise ConfigError(f"{path}: not valid TOML: {e}") from e
+        except RecursionError as e:
+            raise ConfigError(f"{path}: not valid TOML: arrays or tables nested too deeply to read") from e
         cfg = _build(Config, data, "", str(path), base=cfg)
     # every --set at once (a later one wins on the same key), so that the result is checked as a whole: keys
     # that are valid only together (train.epochs=0 with a time budget) need no particular order
