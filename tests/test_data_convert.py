@@ -218,3 +218,18 @@ def test_ego_status_from_the_can_bus_where_present(dataset, tmp_path):
     assert abs(store.load("s11").ego_status[0] - tiny.SPEED) < 0.1  # no CAN message near 6.5 s: from the poses
     convert_dataset(root, tiny.VERSION, tmp_path / "p", options=ConvertOptions(use_can_bus=False), progress=False)
     np.testing.assert_allclose(RecordStore(tmp_path / "p").load("s02").ego_status[0], tiny.SPEED, atol=1e-6)
+
+
+def test_a_sample_token_naming_another_folder_writes_nothing_outside(dataset, tmp_path):
+    from vad.data.record import RecordFormatError
+
+    def damage(root):
+        token = json.loads((root / tiny.VERSION / "sample.json").read_text())[0]["token"]
+        for table in (root / tiny.VERSION).glob("*.json"):
+            table.write_text(table.read_text().replace(token, "../../../escaped"))
+
+    root = _broken_copy(dataset, tmp_path, damage)
+    out = tmp_path / "deep" / "rec"
+    with pytest.raises(RecordFormatError, match="sample.json: field 'token' '../../../escaped' is not a plain file"):
+        convert_dataset(root, tiny.VERSION, out, progress=False)
+    assert not list(tmp_path.rglob("escaped*")) and not out.exists()

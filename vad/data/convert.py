@@ -16,7 +16,7 @@ from pathlib import Path
 from vad.data.keyframe import ConvertOptions, KeyframeConverter
 from vad.data.manifest import Manifest, save_manifest
 from vad.data.nuscenes_source import TABLES, DatasetError, OpenDataset, open_dataset
-from vad.data.record import record_path, save_record
+from vad.data.record import RecordFormatError, record_path, save_record, token_problem
 from vad.data.records_output import OutputFolderError, records_out_problem, staged_records
 
 
@@ -86,6 +86,9 @@ def write_records(
     split_scenes = {s: (ts if max_scenes is None else ts[:max_scenes]) for s, ts in ds.splits.items()}
     split_tokens = {s: [t for sc in ts for t in scene_sample_tokens(ds.nusc, sc)] for s, ts in split_scenes.items()}
     total = sum(len(v) for v in split_tokens.values())
+    bad = next((t for ts in split_tokens.values() for t in ts if token_problem(t)), None)
+    if bad is not None:  # before any work: the token names the record's file
+        raise RecordFormatError(f"{Path(ds.nusc.table_root) / 'sample.json'}: field 'token' {token_problem(bad)}")
 
     start = time.perf_counter()
     with staged_records(out) as tmp:
