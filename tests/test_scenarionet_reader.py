@@ -201,7 +201,9 @@ def test_numpy_and_builtin_values_still_load(tmp_path):
     value = {"f": np.arange(6.0).reshape(2, 3)[:, ::2], "fortran": np.asfortranarray(np.ones((2, 3), np.float32)),
              "b": np.array([True, False]), "i": np.int64(3), "x": np.float64(2.5), "s": "str", "set": {1, 2},
              "fs": frozenset({3}), "ba": bytearray(b"ab"), "t": (1, None), "l": [1.5], "u": np.array(["ab"])}
-    for protocol in (2, 4):  # (protocol 2 names builtins '__builtin__', refused as before: numbers only here)
+    # (protocol 2 names builtins '__builtin__', refused as before: numbers only there); protocol 5 (Python
+    # 3.14's default) rebuilds arrays through numpy's _frombuffer
+    for protocol in (2, 4, 5):
         path = tmp_path / f"ok{protocol}.pkl"
         path.write_bytes(pickle.dumps(value if protocol > 2 else {k: value[k] for k in "f b i x".split()},
                                       protocol=protocol))
@@ -211,3 +213,16 @@ def test_numpy_and_builtin_values_still_load(tmp_path):
                 np.testing.assert_array_equal(v, value[k], err_msg=k)
             else:
                 assert v == value[k], k
+
+
+def test_a_protocol_5_frombuffer_call_other_than_numpys_is_refused(tmp_path):
+    import pickletools
+
+    good = pickle.dumps({"a": np.arange(4.0)}, protocol=5)
+    assert b"_frombuffer" in good and any(op.name == "BYTEARRAY8" for op, _, _ in pickletools.genops(good))
+    # the same call with an object dtype: numpy would fill pointers from the file's bytes
+    bad = pickle.dumps({"a": np.arange(4.0)}, protocol=5).replace(b"\x8c\x02f8", b"\x8c\x02O8")
+    path = tmp_path / "bad.pkl"
+    path.write_bytes(bad)
+    with pytest.raises(ScenarioFormatError, match="refused to unpickle"):
+        safe_load_pickle(path)

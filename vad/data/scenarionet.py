@@ -91,6 +91,9 @@ _ALLOWED_GLOBALS = frozenset(
         ("numpy.core.multiarray", "scalar"),
         ("numpy._core.multiarray", "_reconstruct"),
         ("numpy._core.multiarray", "scalar"),
+        # protocol-5 pickles (Python 3.14's default) rebuild an array from its in-band buffer
+        ("numpy.core.numeric", "_frombuffer"),
+        ("numpy._core.numeric", "_frombuffer"),
         # protocol-2 pickles encode numpy's raw bytes through this pure function
         ("_codecs", "encode"),
     }
@@ -99,6 +102,7 @@ _ALLOWED_GLOBALS = frozenset(
 
 _RECONSTRUCT = frozenset({("numpy.core.multiarray", "_reconstruct"), ("numpy._core.multiarray", "_reconstruct")})
 _SCALAR = frozenset({("numpy.core.multiarray", "scalar"), ("numpy._core.multiarray", "scalar")})
+_FROMBUFFER = frozenset({("numpy.core.numeric", "_frombuffer"), ("numpy._core.numeric", "_frombuffer")})
 # dtype flags of items that are Python objects or pointers (numpy's NPY_ITEM_REFCOUNT, NPY_LIST_PICKLE,
 # NPY_ITEM_IS_POINTER, NPY_USE_GETITEM, NPY_USE_SETITEM): numpy fills such arrays from a pickle unchecked
 # (a short item list leaves dangling pointers: a crash), and no number array has them
@@ -129,7 +133,7 @@ class SafeUnpickler(pickle._Unpickler):
                 "(only builtin containers and numpy arrays are allowed)"
             )
         found = super().find_class(module, name)
-        if (module, name) in _RECONSTRUCT | _SCALAR:
+        if (module, name) in _RECONSTRUCT | _SCALAR | _FROMBUFFER:
             self._numpy[found] = (module, name)
         return found
 
@@ -148,6 +152,11 @@ class SafeUnpickler(pickle._Unpickler):
             self._refuse("numpy's _reconstruct of a non-empty or non-ndarray array")
         if name in _SCALAR and not (len(args) == 2 and isinstance(args[1], bytes)):
             self._refuse("a numpy scalar that is not read from the file's bytes")
+        if name in _FROMBUFFER and not (
+                len(args) == 4 and isinstance(args[0], (bytes, bytearray)) and isinstance(args[1], np.dtype)
+                and not args[1].flags & _OBJECT_DTYPE_FLAGS and isinstance(args[2], tuple)
+                and all(isinstance(n, int) for n in args[2]) and args[3] in ("C", "F")):
+            self._refuse("numpy's _frombuffer of anything but a number array's bytes")
         if func is bytearray and not (args == () or (len(args) == 1 and isinstance(args[0], bytes))
                                       or (len(args) == 2 and all(isinstance(a, str) for a in args))):
             self._refuse("a bytearray that is not made from bytes")
