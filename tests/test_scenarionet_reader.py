@@ -201,12 +201,11 @@ def test_numpy_and_builtin_values_still_load(tmp_path):
     value = {"f": np.arange(6.0).reshape(2, 3)[:, ::2], "fortran": np.asfortranarray(np.ones((2, 3), np.float32)),
              "b": np.array([True, False]), "i": np.int64(3), "x": np.float64(2.5), "s": "str", "set": {1, 2},
              "fs": frozenset({3}), "ba": bytearray(b"ab"), "t": (1, None), "l": [1.5], "u": np.array(["ab"])}
-    # (protocol 2 names builtins '__builtin__', refused as before: numbers only there); protocol 5 (Python
-    # 3.14's default) rebuilds arrays through numpy's _frombuffer
+    # protocol 2 names builtins by their Python 2 module '__builtin__'; protocol 5 (Python 3.14's default)
+    # rebuilds arrays through numpy's _frombuffer
     for protocol in (2, 4, 5):
         path = tmp_path / f"ok{protocol}.pkl"
-        path.write_bytes(pickle.dumps(value if protocol > 2 else {k: value[k] for k in "f b i x".split()},
-                                      protocol=protocol))
+        path.write_bytes(pickle.dumps(value, protocol=protocol))
         back = safe_load_pickle(path)
         for k, v in back.items():
             if isinstance(v, np.ndarray):

@@ -24,6 +24,7 @@ Facts about the nuScenes files (checked on the ten v1.0-mini scenes in ../shared
 
 from __future__ import annotations
 
+import _compat_pickle
 import io
 import math
 import os
@@ -127,6 +128,9 @@ class SafeUnpickler(pickle._Unpickler):
         self._numpy = {}  # the allowed numpy functions this file named: function -> its global name
 
     def find_class(self, module: str, name: str) -> Any:
+        if self.proto < 3 and self.fix_imports:  # Python 2 names of the same globals, as pickle maps them
+            module, name = _compat_pickle.NAME_MAPPING.get((module, name), (module, name))
+            module = _compat_pickle.IMPORT_MAPPING.get(module, module)
         if (module, name) not in _ALLOWED_GLOBALS:
             raise ScenarioFormatError(
                 f"{self.source}: refused to unpickle the global '{module}.{name}' "
