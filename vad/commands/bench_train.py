@@ -95,7 +95,9 @@ def run(args: argparse.Namespace) -> int:
         for n in procs:
             out = tmp / f"run{n}"
             threads = max(1, (os.cpu_count() or 1) // n)
-            env = {**os.environ, "OMP_NUM_THREADS": str(threads)}
+            # under torchrun `vad train` divides torch's threads (OMP_NUM_THREADS) by the world size itself:
+            # give each of the n processes n times its share, so that it runs with `threads`, as reported
+            env = {**os.environ, "OMP_NUM_THREADS": str(threads * n)}
             launcher = [sys.executable, "-m", "vad.cli"] if n == 1 else \
                 [sys.executable, "-m", "torch.distributed.run", "--standalone", f"--nproc_per_node={n}",
                  "-m", "vad.cli"]

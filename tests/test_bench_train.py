@@ -1,0 +1,73 @@
+"""`vad bench train`: what its table reports is what its training runs did (threads per process, precision,
+peak memory of the training process itself). The training runs are stand-ins that only record what they see."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from vad.cli import main
+
+REPO = Path(__file__).resolve().parents[1]
+
+# `vad train` as the bench launches it, with a Trainer that records torch's thread count and writes the two files
+# the bench reads, instead of training. torch starts with OMP_NUM_THREADS threads, at most one per core: the
+# stand-in starts with OMP_NUM_THREADS, as on a machine with enough cores (this one may have only two)
+STAND_IN = """
+import json, os, sys
+from pathlib import Path
+import torch
+import vad.train.trainer as trainer
+from vad.cli import main
+
+argv = json.loads(sys.argv[1])
+out = Path(argv[argv.index("--out") + 1])
+threads = [int(os.environ["OMP_NUM_THREADS"])]
+torch.get_num_threads = lambda: threads[0]
+torch.set_num_threads = lambda n: threads.__setitem__(0, n)
+
+class Trainer:
+    def __init__(self, *args, **kwargs):
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "threads").write_text(str(threads[0]))
+        lines = [json.dumps({"step": i + 1, "time": float(i)}) for i in range(4)]
+        (out / "losses.jsonl").write_text("\\n".join(lines) + "\\n")
+        (out / "summary.json").write_text(json.dumps({"peak_memory_mb": 1.0}))
+        raise trainer.TrainingError("stopped by the test")
+
+trainer.Trainer = Trainer
+main(argv)
+"""
+
+
+def _records(tmp_path: Path) -> Path:
+    (tmp_path / "rec").mkdir()
+    (tmp_path / "rec" / "manifest.json").write_text("{}")
+    return tmp_path / "rec"
+
+
+def test_bench_train_reports_the_threads_each_training_process_runs_with(tmp_path, monkeypatch, capsys):
+    """torchrun sets WORLD_SIZE, and `vad train` divides torch's threads by it: the reported count must survive."""
+    records = _records(tmp_path)
+    real_run = subprocess.run
+    seen: dict[int, int] = {}
+
+    def launch(cmd, cwd=None, env=None, **kw):
+        world = next((int(c.split("=")[1]) for c in cmd if c.startswith("--nproc_per_node=")), 1)
+        child_env = {**env, "WORLD_SIZE": str(world)} if world > 1 else env
+        argv = cmd[cmd.index("train"):]
+        real_run([sys.executable, "-c", STAND_IN, json.dumps(argv)], cwd=cwd, env=child_env, check=False,
+                 capture_output=True)
+        seen[world] = int((Path(argv[argv.index("--out") + 1]) / "threads").read_text())
+        return subprocess.CompletedProcess(cmd, 0, "", "")
+
+    monkeypatch.setattr(subprocess, "run", launch)
+    monkeypatch.setattr(os, "cpu_count", lambda: 8)
+    assert main(["bench", "train", "--data", str(records), "--procs", "1,2", "--steps", "4", "--device", "cpu",
+                 "--json"]) == 0
+    runs = json.loads(capsys.readouterr().out)["runs"]
+    assert {int(n): r["threads_per_process"] for n, r in runs.items()} == {1: 8, 2: 4}
+    assert seen == {1: 8, 2: 4}
