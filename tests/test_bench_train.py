@@ -71,3 +71,16 @@ def test_bench_train_reports_the_threads_each_training_process_runs_with(tmp_pat
     runs = json.loads(capsys.readouterr().out)["runs"]
     assert {int(n): r["threads_per_process"] for n, r in runs.items()} == {1: 8, 2: 4}
     assert seen == {1: 8, 2: 4}
+
+
+def test_peak_memory_is_the_training_process_own_not_its_parents(tmp_path):
+    """A process started by a bigger one (the bench, torchrun) reports its own peak resident set."""
+    parent = (
+        "import subprocess, sys\n"
+        "big = b'\\x01' * (2 << 30)\n"  # 2 GiB written, resident in the parent
+        "code = 'from vad.train.trainer import _peak_rss_mib; print(_peak_rss_mib())'\n"
+        "print(subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, check=True).stdout)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", parent], cwd=REPO, capture_output=True, text=True, check=True)
+    peak = float(out.stdout)
+    assert 0 < peak < 1536, peak  # importing torch and vad takes well under 1.5 GiB; the parent held 2 GiB

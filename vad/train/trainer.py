@@ -78,7 +78,16 @@ class TrainSummary:
 
 
 def _peak_rss_mib() -> float:
-    """This process's peak resident set size [MiB] (0.0 where the platform does not report it)."""
+    """This process's peak resident set size [MiB] (0.0 where the platform does not report it). On Linux
+    /proc/self/status VmHWM: getrusage's ru_maxrss carries over fork and exec, so a process started by a
+    bigger one (`vad bench train`, torchrun) would report its parent's peak."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 2**10  # kB
+    except (OSError, ValueError, IndexError):
+        pass
     try:
         import resource
     except ImportError:  # not on Windows
