@@ -84,3 +84,23 @@ def test_peak_memory_is_the_training_process_own_not_its_parents(tmp_path):
     out = subprocess.run([sys.executable, "-c", parent], cwd=REPO, capture_output=True, text=True, check=True)
     peak = float(out.stdout)
     assert 0 < peak < 1536, peak  # importing torch and vad takes well under 1.5 GiB; the parent held 2 GiB
+
+
+def _fake_runs(cmd, **kw):
+    """A training run that only writes the files the bench reads."""
+    out = Path(cmd[cmd.index("--out") + 1])
+    out.mkdir(parents=True)
+    (out / "losses.jsonl").write_text("".join(json.dumps({"step": i + 1, "time": float(i)}) + "\n" for i in range(4)))
+    (out / "summary.json").write_text(json.dumps({"peak_memory_mb": 1.0}))
+    return subprocess.CompletedProcess(cmd, 0, "", "")
+
+
+def test_bench_train_header_names_bf16_autocast_where_the_runs_use_it(tmp_path, monkeypatch, capsys):
+    """train.amp=bf16 trains under bf16 autocast on the CPU too (vad.train.trainer._autocast)."""
+    records = _records(tmp_path)
+    monkeypatch.setattr(subprocess, "run", _fake_runs)
+    base = ["bench", "train", "--data", str(records), "--procs", "1", "--steps", "4", "--device", "cpu"]
+    for amp, bf16 in (("bf16", True), ("auto", False), ("none", False)):
+        assert main([*base, "--set", f"train.amp={amp}"]) == 0
+        header = capsys.readouterr().out.splitlines()[0]
+        assert ("bf16 autocast" in header) == bf16, (amp, header)

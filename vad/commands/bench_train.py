@@ -119,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     device = torch.cuda.get_device_name(0) if cuda else f"CPU ({os.cpu_count()} cores)"
     print(f"training throughput, {cfg.name}, batch {cfg.train.batch_size}/process, {args.steps} steps, {device}"
-          + (", bf16 autocast" if cuda and cfg.train.amp != "none" else ""))
+          + (", bf16 autocast" if cfg.train.amp == "bf16" or (cuda and cfg.train.amp == "auto") else ""))
     print(f"{'processes':>9}  {'threads':>7}  {'samples/s':>9}  {'ratio':>5}  {'peak MB':>8}")
     for n, r in results["runs"].items():
         print(f"{n:>9}  {r['threads_per_process']:>7}  {r['samples_per_s']:>9.2f}  {r['ratio_to_first']:>5.2f}"
