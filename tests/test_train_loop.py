@@ -290,7 +290,7 @@ def test_losses_are_computed_in_fp32_after_a_bf16_forward_pass(records, tmp_path
     def recording(self, pred, targets):
         seen.append({t.dtype for t in (pred.boxes, pred.motion, pred.plans, pred.plan, pred.map_points,
                                        *pred.aux["agent_codes"])})
-        seen.append(torch.is_autocast_cpu_enabled())
+        seen.append(torch.is_autocast_enabled("cpu"))
         return forward(self, pred, targets)
 
     monkeypatch.setattr(Criterion, "forward", recording)
