@@ -216,6 +216,7 @@ def test_bench_data_errors_are_one_line(tmp_path, capsys):
              "vad bench data:", "nope", "does not exist")
     _refused(["bench", "data", "--dataroot", str(tmp_path), "--version", "v1.0-mini"], capsys,
              "vad bench data:", "v1.0-mini", "version folder not found")
+    _refused(["bench", "data", "--version", "v1.0-mini"], capsys, "vad bench data:", "--version needs --dataroot")
 
 
 def test_model_commands_refuse_bad_devices_and_cameras(capsys, monkeypatch):

@@ -34,6 +34,9 @@ def run(args: argparse.Namespace) -> int:
     if args.dataroot and not args.version:
         print("vad bench data: --dataroot needs --version", file=sys.stderr)
         return 2
+    if args.version and not args.dataroot:  # it would be ignored: the synthetic world would be timed instead
+        print("vad bench data: --version needs --dataroot", file=sys.stderr)
+        return 2
     try:
         return _bench(args)
     except (DatasetError, RecordFormatError) as e:  # the dataset's own errors, one line each
