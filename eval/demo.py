@@ -5,7 +5,9 @@
     QP and NLP, on the predicted scene and on the GT ("oracle") scene (vad filter) -> report (vad eval)
 
 Every stage writes its output atomically and is skipped when that output is already there, so re-running
-reuses what exists (delete a file or folder to redo its stage). What it reuses was made with the same
+reuses what exists (delete a file or folder to redo its stage). An output older than one of its inputs is made
+again (predictions older than a checkpoint trained again, filtered plans older than those predictions); a
+training run is not checked against its records: a rerun resumes it. What it reuses was made with the same
 settings: the folder records them (SETTINGS_FILE: `--quick`, the `[demo]` section, the `--set` overrides
 passed on), and a run with other settings stops before any stage instead of mixing them. `quick=True`
 shrinks every stage to run in a few minutes for CI; its numbers mean nothing and the output says so.
@@ -17,6 +19,7 @@ import dataclasses
 import json
 import os
 import shlex
+import signal
 import subprocess
 import sys
 import time
@@ -53,6 +56,7 @@ class DemoRun:
     # --- plumbing ----------------------------------------------------------------------------------------
     def vad(self, stage: str, argv: list[str]) -> None:
         from vad.cli import main
+        from vad.train.interrupt import Interrupted
 
         line = "vad " + " ".join(shlex.quote(a) for a in argv)
         print(f"\n[demo] {stage}: {line}", flush=True)
@@ -60,14 +64,22 @@ class DemoRun:
         t0 = time.monotonic()
         code = main(argv)
         self.timings_s[stage] = self.timings_s.get(stage, 0.0) + time.monotonic() - t0
+        if code in (128 + signal.SIGINT, 128 + signal.SIGTERM):  # the command stopped on Ctrl-C or SIGTERM
+            raise KeyboardInterrupt() if code == 128 + signal.SIGINT else Interrupted(signal.SIGTERM)
         if code:
             raise DemoError(f"stage '{stage}' failed (exit {code}); rerun it alone with: {line}")
 
-    def skip(self, stage: str, path: Path) -> bool:
-        if path.exists():
-            print(f"[demo] {stage}: reusing {path}", flush=True)
-            return True
-        return False
+    def skip(self, stage: str, path: Path, inputs: tuple[Path, ...] = ()) -> bool:
+        """Whether `path` is there to reuse: made, and not before one of the `inputs` it was made from (an
+        earlier stage redone since, e.g. a deleted run trained again: its later stages are redone too)."""
+        if not path.exists():
+            return False
+        newer = [p for p in inputs if p.exists() and p.stat().st_mtime_ns > path.stat().st_mtime_ns]
+        if newer:
+            print(f"[demo] {stage}: {path} is older than {newer[0]}: made again", flush=True)
+            return False
+        print(f"[demo] {stage}: reusing {path}", flush=True)
+        return True
 
     @property
     def preset(self) -> str:
@@ -89,7 +101,7 @@ class DemoRun:
 
     def records(self, world: Path) -> Path:
         records = self.out / "records"
-        if not self.skip("records", records / "manifest.json"):
+        if not self.skip("records", records / "manifest.json", (world / "v1.0-synth",)):
             self.vad("records", ["data", "convert", "--dataroot", str(world), "--version", "v1.0-synth",
                                  "--out", str(records), "--overwrite"])
         return records
@@ -131,15 +143,24 @@ class DemoRun:
             print(f"\n[demo] train {name} ({threads} thread(s)): {line}{where}", flush=True)
             self.log.append(line)
             run.mkdir(parents=True, exist_ok=True)
-            out = None if i == 0 else open(run / "train.log", "w")
+            out = None if i == 0 else open(run / "train.log", "a")  # a resumed run's log follows the first's
             cmd = [sys.executable, "-c", "import sys; from vad.cli import main; sys.exit(main(sys.argv[1:]))", *argv]
-            procs.append((name, line, subprocess.Popen(cmd, env=env, stdout=out, stderr=subprocess.STDOUT if out else None),
-                          out))
-        failed = []
-        for name, line, proc, out in procs:
-            code = proc.wait()
-            if out is not None:
-                out.close()
+            # in their own session: a Ctrl-C or SIGTERM reaches them once, from the demo (_stop_all), whether it
+            # came to the terminal's process group or to the demo's process alone (which would leave them training)
+            procs.append((name, line, subprocess.Popen(cmd, env=env, stdout=out, stderr=subprocess.STDOUT if out else None,
+                                                       start_new_session=True), out))
+        failed, codes = [], []
+        try:
+            codes = [proc.wait() for _, _, proc, _ in procs]
+        except BaseException as e:  # Ctrl-C or SIGTERM (or another error) while they train: stop them first
+            _stop_all([proc for _, _, proc, _ in procs], getattr(e, "signum", signal.SIGINT)
+                      if isinstance(e, KeyboardInterrupt) else signal.SIGTERM)
+            raise
+        finally:
+            for *_, out in procs:
+                if out is not None:
+                    out.close()
+        for (name, line, _, _), code in zip(procs, codes):
             if code:
                 failed.append(f"'train {name}' (exit {code}); rerun it alone with: {line}")
         self.timings_s["train"] = self.timings_s.get("train", 0.0) + time.monotonic() - t0
@@ -152,12 +173,12 @@ class DemoRun:
         preds = {}
         for name, ckpt in ckpts.items():
             preds[name] = self.out / f"preds_{name}.jsonl"
-            if not self.skip(f"predict {name}", preds[name]):
+            if not self.skip(f"predict {name}", preds[name], (ckpt, records / "manifest.json")):
                 self.vad(f"predict {name}", ["predict", "--ckpt", str(ckpt), "--data", str(records),
                                               "--split", "val", "--out", str(preds[name])])
         for planner in BASELINES:
             preds[planner] = self.out / f"preds_{planner}.jsonl"
-            if not self.skip(f"baseline {planner}", preds[planner]):
+            if not self.skip(f"baseline {planner}", preds[planner], (records / "manifest.json",)):
                 n = write_baseline_predictions(records, "val", planner, preds[planner])
                 print(f"[demo] baseline: {n} {planner} plans -> {preds[planner]}")
         return preds
@@ -166,7 +187,7 @@ class DemoRun:
         from eval.oracle import write_oracle_scenes
 
         oracle_scenes = self.out / "oracle_scenes.jsonl"
-        if not self.skip("oracle scenes", oracle_scenes):
+        if not self.skip("oracle scenes", oracle_scenes, (main_preds, records / "manifest.json")):
             write_oracle_scenes(main_preds, records, oracle_scenes)
         filtered = {}
         for backend in self.cfg.backends:
@@ -175,7 +196,7 @@ class DemoRun:
                 stem = "filtered" if flag == "--preds" else "oracle"
                 path = self.out / f"{stem}_{backend}.jsonl"
                 filtered[label] = path
-                if not self.skip(label, path):
+                if not self.skip(label, path, (src,)):
                     self.vad(label, ["filter", flag, str(src), "--out", str(path), "--backend", backend,
                                      "--workers", str(self.cfg.workers)])
         return filtered
@@ -194,20 +215,56 @@ class DemoRun:
         return report
 
 
+def _stop_all(procs: list[subprocess.Popen], signum: int) -> None:
+    """Pass the demo's interrupt on to the training processes and wait for them: each stops at the end of its
+    step and saves a checkpoint that a rerun resumes (a further Ctrl-C is passed on too: they stop at once)."""
+    for proc in procs:
+        if proc.poll() is None:
+            proc.send_signal(signum)
+    for proc in procs:
+        while True:
+            try:
+                proc.wait()
+                break
+            except KeyboardInterrupt:
+                if proc.poll() is None:
+                    proc.send_signal(signal.SIGINT)
+
+
 def demo_settings(cfg: DemoConfig, quick: bool, sets: list[str]) -> dict:
     """What a demo folder's outputs depend on, as SETTINGS_FILE holds it."""
     return {"quick": quick, "demo": json.loads(json.dumps(dataclasses.asdict(cfg))), "sets": list(sets)}
 
 
+def _demo_output(name: str) -> bool:
+    """Whether a name in a demo folder is one the demo (or a command it runs) writes there."""
+    return (name.startswith(".") or name in ("world", "records", "runs", "report", "demo.json", SETTINGS_FILE)
+            or any(name.startswith(p) and ".jsonl" in name for p in ("preds_", "filtered_", "oracle_")))
+
+
 def check_settings(out: Path, settings: dict) -> None:
     """Record the settings in a new folder; in one made before, refuse other settings (DemoError)."""
+    from vad.output_paths import output_problem
+
+    problem = output_problem("--out", out, folder=True)
+    if problem:
+        raise DemoError(problem)
     path = out / SETTINGS_FILE
     if not path.exists():
-        if out.is_dir() and any(out.iterdir()):  # made before the settings were recorded
+        if out.is_dir() and any(out.iterdir()):
+            foreign = sorted(p.name for p in out.iterdir() if not _demo_output(p.name))
+            if foreign:  # another command's folder, or the user's: not written into
+                raise DemoError(f"--out {out}: holds files the demo does not write ({', '.join(foreign[:5])}"
+                                f"{', ...' if len(foreign) > 5 else ''}) and no {SETTINGS_FILE}: not a demo folder; "
+                                "use another --out")
+            # made before the settings were recorded
             print(f"[demo] warning: {out} has outputs but no {SETTINGS_FILE}: its stages are reused as they are, "
                   "with whatever settings made them", flush=True)
-        out.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(settings, indent=2))
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(settings, indent=2))
+        except OSError as e:
+            raise DemoError(f"--out {out}: cannot be written ({e.strerror or e})") from None
         return
     try:
         before = json.loads(path.read_text())
