@@ -12,6 +12,7 @@ import pytest
 
 from vad.cli import main
 
+REPO = Path(__file__).resolve().parents[1]
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 SCENE = DATA / "nuscenes-mini-scenarionet" / "sd_nuscenes_v1.0-mini_scene-0061.pkl"
 
@@ -331,3 +332,17 @@ def test_an_output_file_that_is_the_input_is_refused(argv, flags, tmp_path, caps
     err = capsys.readouterr().err
     assert f"{flags[0]} {same}: is the input {flags[1]} {src}" in err
     assert src.read_text() == '{"token": "t"}\n'
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["--set", "filter.time_budget_ms=20"], "--set filter.time_budget_ms=20: the demo passes --set to its training "
+                                            "runs only"),
+    (["--set", "eval.num_plots=2"], "run `vad eval` on the demo's files"),
+    (["--config", str(REPO / "configs" / "tiny.toml")], "the demo reads only its [demo] section"),
+])
+def test_demo_refuses_settings_it_would_ignore(tmp_path, capsys, argv, says):
+    out = tmp_path / "demo"
+    assert main(["demo", "--quick", "--out", str(out), *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("vad demo: ") and says in err and err.count("\n") == 1, err
+    assert not out.exists()  # refused before any stage

@@ -13,11 +13,44 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quick", action="store_true", help="a few minutes, for CI; numbers are not meaningful")
 
 
+# config sections the demo's --set reaches: its own, and its training runs' (each stage after training reads
+# its settings from the checkpoint or runs with the defaults)
+DEMO_SECTION = "demo"
+TRAIN_SECTIONS = ("name", "seed", "data", "model", "loss", "train")
+STAGE_COMMANDS = {"synth": "vad data synth", "predict": "vad predict", "filter": "vad filter", "eval": "vad eval"}
+
+
+def settings_problem(configs: list[str], sets: list[str]) -> str | None:
+    """Why a --config file or a --set would be silently ignored by the demo, or None."""
+    import tomllib
+
+    for s in sets:
+        section = s.split("=", 1)[0].strip().split(".", 1)[0]
+        if section not in (DEMO_SECTION, *TRAIN_SECTIONS):
+            command = STAGE_COMMANDS.get(section)
+            return (f"--set {s}: the demo passes --set to its training runs only ({', '.join(TRAIN_SECTIONS)}) and "
+                    "reads demo.*" + (f"; run `{command}` on the demo's files with it instead" if command else ""))
+    for path in configs:
+        try:
+            with open(path, "rb") as f:
+                other = sorted(set(tomllib.load(f)) - {DEMO_SECTION})
+        except (OSError, tomllib.TOMLDecodeError):
+            continue  # resolve_config names the file and the problem
+        if other:
+            return (f"--config {path}: the demo reads only its [demo] section, and this file also sets "
+                    f"{', '.join(other)}; the model it trains is demo.preset (--set demo.preset=FILE to train another)")
+    return None
+
+
 def run(args: argparse.Namespace) -> int:
     from eval.demo import DemoError, run_demo
     from vad.config import resolve_config
     from vad.train.interrupt import exit_code, sigterm_raises
 
+    problem = settings_problem(args.config, args.set)
+    if problem:
+        print(f"vad demo: {problem}", file=sys.stderr)
+        return 2
     cfg = resolve_config(args.config, [s for s in args.set if s.startswith("demo.")]).demo
     passthrough = [s for s in args.set if not s.startswith("demo.")]
     out = args.out if not (args.quick and args.out == "demo_out") else "demo_out_quick"
