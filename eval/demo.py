@@ -160,7 +160,7 @@ class DemoRun:
             for *_, out in procs:
                 if out is not None:
                     out.close()
-        for (name, line, _, _), code in zip(procs, codes):
+        for (name, line, _, _), code in zip(procs, codes, strict=True):
             if code:
                 failed.append(f"'train {name}' (exit {code}); rerun it alone with: {line}")
         self.timings_s["train"] = self.timings_s.get("train", 0.0) + time.monotonic() - t0

@@ -35,7 +35,7 @@ def test_counts_equal_the_devkits_points_in_box(ego_yaw):
     pts, counts = lidar_sweep(world_to_lidar, boxes)
     assert pts.dtype == np.float32 and pts.shape[1] == 5
     xyz = pts[:, :3].T  # what LidarPointCloud.from_file reads
-    for (x, y, z, length, w, h, yaw), n in zip(boxes, counts):
+    for (x, y, z, length, w, h, yaw), n in zip(boxes, counts, strict=True):
         b = Box([x, y, z], [w, length, h], Quaternion(axis=[0, 0, 1], angle=yaw))
         b.rotate(Quaternion(matrix=world_to_lidar[:3, :3]))
         b.translate(world_to_lidar[:3, 3])

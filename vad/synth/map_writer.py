@@ -48,7 +48,7 @@ class _Geometry:
         apart): `NuScenesMap.get_records_in_patch` keeps a line only if one of its nodes lies in the patch."""
         pts = np.asarray(pts, dtype=np.float64)
         dense = [pts[:1]]
-        for a, b in zip(pts[:-1], pts[1:]):
+        for a, b in zip(pts[:-1], pts[1:], strict=True):
             n = max(1, int(np.ceil(np.linalg.norm(b - a) / LINE_NODE_SPACING)))
             dense.append(a + (b - a) * (np.arange(1, n + 1)[:, None] / n))
         t = self._tok("line", len(self.lines))
