@@ -20,7 +20,7 @@ import numpy as np
 from eval.jsonl import json_lines
 from vad.conventions import DETECTION_CLASSES, MAP_CLASS_NAMES, Box
 from vad.data.manifest import RecordStore
-from vad.data.record import SceneRecord, token_problem
+from vad.data.record import SceneRecord
 
 
 def _round(a: np.ndarray, nd: int = 4) -> list:
@@ -105,7 +105,7 @@ def write_oracle_scenes(
     def lines() -> Iterator[dict[str, Any]]:
         for n, d in _pred_lines(preds_path):
             token = str(d["token"])
-            if token_problem(token) or not store.path(token).is_file():  # '../x' names no record
+            if not store.has(token):
                 raise ValueError(f"{preds_path}:{n}: token {token!r} has no record in {records_dir}")
             yield oracle_line(d, store.load(token))
 

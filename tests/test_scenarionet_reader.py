@@ -217,11 +217,20 @@ def test_numpy_and_builtin_values_still_load(tmp_path):
 def test_a_protocol_5_frombuffer_call_other_than_numpys_is_refused(tmp_path):
     import pickletools
 
+    from numpy.core.numeric import _frombuffer
+
     good = pickle.dumps({"a": np.arange(4.0)}, protocol=5)
     assert b"_frombuffer" in good and any(op.name == "BYTEARRAY8" for op, _, _ in pickletools.genops(good))
+
+    class Call:  # _frombuffer called otherwise than numpy's own pickles call it: a shape that is no int tuple
+        def __reduce__(self):
+            return _frombuffer, (bytearray(32), np.dtype("f8"), [4], "C")
+
+    assert np.array_equal(pickle.loads(pickle.dumps(Call(), protocol=5)), np.zeros(4))  # numpy itself takes it
     # the same call with an object dtype: numpy would fill pointers from the file's bytes
     bad = pickle.dumps({"a": np.arange(4.0)}, protocol=5).replace(b"\x8c\x02f8", b"\x8c\x02O8")
-    path = tmp_path / "bad.pkl"
-    path.write_bytes(bad)
-    with pytest.raises(ScenarioFormatError, match="refused to unpickle"):
-        safe_load_pickle(path)
+    for name, data in (("call", pickle.dumps({"a": Call()}, protocol=5)), ("object", bad)):
+        path = tmp_path / f"{name}.pkl"
+        path.write_bytes(data)
+        with pytest.raises(ScenarioFormatError, match="refused to unpickle"):
+            safe_load_pickle(path)

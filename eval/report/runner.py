@@ -105,13 +105,12 @@ def run_eval(
     from eval.report.files import write_json, write_rows_csv, write_text
     from eval.report.markdown import report_markdown
     from vad.data.manifest import RecordStore
-    from vad.data.record import token_problem
 
     out_dir = Path(out_dir)
     store = RecordStore(records_dir, dataroot=dataroot)
     sources = build_sources(preds, filtered)
     main = sources[0].preds
-    missing = [t for t in main.tokens if token_problem(t) or not store.path(t).is_file()]  # '../x': no record
+    missing = [t for t in main.tokens if not store.has(t)]
     if missing:
         raise SourceError(f"{main.path}: {len(missing)} tokens have no record in {records_dir}, e.g. {missing[0]!r}")
     for s in sources[1:]:  # a file of other samples would drop out of every table, leaving only a warning

@@ -21,8 +21,9 @@ STAGE_COMMANDS = {"synth": "vad data synth", "predict": "vad predict", "filter":
 
 
 def settings_problem(configs: list[str], sets: list[str]) -> str | None:
-    """Why a --config file or a --set would be silently ignored by the demo, or None."""
-    import tomllib
+    """Why a --config file or a --set would be silently ignored by the demo, or None (a file that cannot be
+    read is a ConfigError naming it)."""
+    from vad.config.loader import read_preset
 
     for s in sets:
         section = s.split("=", 1)[0].strip().split(".", 1)[0]
@@ -31,11 +32,7 @@ def settings_problem(configs: list[str], sets: list[str]) -> str | None:
             return (f"--set {s}: the demo passes --set to its training runs only ({', '.join(TRAIN_SECTIONS)}) and "
                     "reads demo.*" + (f"; run `{command}` on the demo's files with it instead" if command else ""))
     for path in configs:
-        try:
-            with open(path, "rb") as f:
-                other = sorted(set(tomllib.load(f)) - {DEMO_SECTION})
-        except (OSError, tomllib.TOMLDecodeError):
-            continue  # resolve_config names the file and the problem
+        other = sorted(set(read_preset(path)) - {DEMO_SECTION})
         if other:
             return (f"--config {path}: the demo reads only its [demo] section, and this file also sets "
                     f"{', '.join(other)}; the model it trains is demo.preset (--set demo.preset=FILE to train another)")

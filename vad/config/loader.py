@@ -137,27 +137,32 @@ def _presets_hint() -> str:
     return ", ".join(str(p) for p in sorted(PRESETS.glob("*.toml"))) or "none found"
 
 
+def read_preset(path: str | Path) -> dict:
+    """The tables of one TOML preset file, unchecked against the schema (ConfigError naming the file where it
+    is missing, a folder or not readable TOML)."""
+    path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"{path}: is a folder; give a TOML file (presets: {_presets_hint()})")
+    if not path.is_file():
+        hint = f"; did you mean {PRESETS / (path.name + '.toml')}?" if (PRESETS / f"{path.name}.toml").is_file() else ""
+        raise ConfigError(f"{path}: config file not found{hint}")
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{path}: not a UTF-8 text file (byte {e.start}); TOML files are UTF-8") from e
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot be read ({e.strerror})") from e
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{path}: not valid TOML: {e}") from e
+    except RecursionError as e:
+        raise ConfigError(f"{path}: not valid TOML: arrays or tables nested too deeply to read") from e
+
+
 def resolve_config(presets: list[str | Path] | None = None, sets: list[str] | None = None) -> Config:
     """Defaults <- each TOML preset in order <- the `--set a.b=v` overrides (in order: a later one wins)."""
     cfg = Config()
     for path in presets or []:
-        path = Path(path)
-        if path.is_dir():
-            raise ConfigError(f"{path}: is a folder; give a TOML file (presets: {_presets_hint()})")
-        if not path.is_file():
-            hint = f"; did you mean {PRESETS / (path.name + '.toml')}?" if (PRESETS / f"{path.name}.toml").is_file() else ""
-            raise ConfigError(f"{path}: config file not found{hint}")
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except UnicodeDecodeError as e:
-            raise ConfigError(f"{path}: not a UTF-8 text file (byte {e.start}); TOML files are UTF-8") from e
-        except OSError as e:
-            raise ConfigError(f"{path}: cannot be read ({e.strerror})") from e
-        except tomllib.TOMLDecodeError as e:
-            raise ConfigError(f"{path}: not valid TOML: {e}") from e
-        except RecursionError as e:
-            raise ConfigError(f"{path}: not valid TOML: arrays or tables nested too deeply to read") from e
-        cfg = _build(Config, data, "", str(path), base=cfg)
+        cfg = _build(Config, read_preset(path), "", str(path), base=cfg)
     # every --set at once (a later one wins on the same key), so that the result is checked as a whole: keys
     # that are valid only together (train.epochs=0 with a time budget) need no particular order
     nested: dict = {}

@@ -116,6 +116,10 @@ class RecordStore:
     def path(self, token: str) -> Path:
         return record_path(self.records_dir, token)
 
+    def has(self, token: str) -> bool:
+        """Whether the folder holds a record of `token` (a token that is no plain file name, '../x', names none)."""
+        return token_problem(token) is None and self.path(token).is_file()
+
     def load(self, token: str) -> SceneRecord:
         return load_record(self.path(token))
 

@@ -77,7 +77,13 @@ class ScenarioFormatError(ValueError):
 
 # --- restricted unpickling -----------------------------------------------------------------------------
 
-_ALLOWED_GLOBALS = frozenset(
+# numpy array / scalar reconstruction (numpy 1.x and 2.x module names), each checked in how it is called
+_RECONSTRUCT = frozenset({("numpy.core.multiarray", "_reconstruct"), ("numpy._core.multiarray", "_reconstruct")})
+_SCALAR = frozenset({("numpy.core.multiarray", "scalar"), ("numpy._core.multiarray", "scalar")})
+# protocol-5 pickles (Python 3.14's default) rebuild an array from its in-band buffer
+_FROMBUFFER = frozenset({("numpy.core.numeric", "_frombuffer"), ("numpy._core.numeric", "_frombuffer")})
+_CHECKED_CALLS = _RECONSTRUCT | _SCALAR | _FROMBUFFER
+_ALLOWED_GLOBALS = _CHECKED_CALLS | frozenset(
     {
         ("builtins", "dict"),
         ("builtins", "list"),
@@ -85,25 +91,12 @@ _ALLOWED_GLOBALS = frozenset(
         ("builtins", "set"),
         ("builtins", "frozenset"),
         ("builtins", "bytearray"),
-        # numpy array / scalar reconstruction (numpy 1.x and 2.x module names)
         ("numpy", "ndarray"),
         ("numpy", "dtype"),
-        ("numpy.core.multiarray", "_reconstruct"),
-        ("numpy.core.multiarray", "scalar"),
-        ("numpy._core.multiarray", "_reconstruct"),
-        ("numpy._core.multiarray", "scalar"),
-        # protocol-5 pickles (Python 3.14's default) rebuild an array from its in-band buffer
-        ("numpy.core.numeric", "_frombuffer"),
-        ("numpy._core.numeric", "_frombuffer"),
         # protocol-2 pickles encode numpy's raw bytes through this pure function
         ("_codecs", "encode"),
     }
 )
-
-
-_RECONSTRUCT = frozenset({("numpy.core.multiarray", "_reconstruct"), ("numpy._core.multiarray", "_reconstruct")})
-_SCALAR = frozenset({("numpy.core.multiarray", "scalar"), ("numpy._core.multiarray", "scalar")})
-_FROMBUFFER = frozenset({("numpy.core.numeric", "_frombuffer"), ("numpy._core.numeric", "_frombuffer")})
 # dtype flags of items that are Python objects or pointers (numpy's NPY_ITEM_REFCOUNT, NPY_LIST_PICKLE,
 # NPY_ITEM_IS_POINTER, NPY_USE_GETITEM, NPY_USE_SETITEM): numpy fills such arrays from a pickle unchecked
 # (a short item list leaves dangling pointers: a crash), and no number array has them
@@ -137,7 +130,7 @@ class SafeUnpickler(pickle._Unpickler):
                 "(only builtin containers and numpy arrays are allowed)"
             )
         found = super().find_class(module, name)
-        if (module, name) in _RECONSTRUCT | _SCALAR | _FROMBUFFER:
+        if (module, name) in _CHECKED_CALLS:
             self._numpy[found] = (module, name)
         return found
 

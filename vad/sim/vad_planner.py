@@ -2,10 +2,10 @@
 
 At each replan the synthetic world's renderer (vad.synth.camera_images.render_views, the same ground raster,
 camera rig, scene light and per-vehicle shading `vad data synth` writes datasets with, at the checkpoint's
-`data.image_size`) draws the six cameras at the ego's real pose; the images are normalised as vad.data.images.ImagePipeline does (no
-augmentation) and packed into `Inputs` the way vad.data.dataset.RecordDataset does: L = queue_length + 1
-frames, the previous ones from earlier replans 0.5 s apart (one keyframe interval), `frame_to_t0` from the
-recorded poses, `ego_to_img` by vad.data.projection.ego_to_image. The command follows the route (the
+`data.image_size`) draws the six cameras at the ego's real pose; the images are normalised as
+vad.data.images.ImagePipeline does (no augmentation) and packed into `Inputs` the way
+vad.data.dataset.RecordDataset does: L = queue_length + 1 frames, the previous ones from earlier replans
+0.5 s apart (one keyframe interval), `frame_to_t0` from the recorded poses, `ego_to_img` by vad.data.projection.ego_to_image. The command follows the route (the
 privileged plan's lateral offset at 3 s, vad.conventions.command_from_future); the ego status is the
 bicycle's (velocity, acceleration, yaw rate in the current ego frame).
 """
@@ -58,7 +58,7 @@ class VadPlanner:
         self.ground = scene_ground(tile, bounds, ground_seed, GROUND_RESOLUTION)
         # the scene's light and one shade per vehicle, as `vad data synth` renders the scene of this seed
         self.lighting = scene_lighting(ground_seed)
-        self.seed = ground_seed
+        self.instance_prefix = f"{ground_seed}-"  # + the agent's index: its stable shade
         self.frames: deque = deque(maxlen=self.cfg.data.queue_length + 1)  # (ego_to_world, images)
         self.poses: deque = deque(maxlen=T_HISTORY)  # earlier replanning poses (x, y), oldest first
         self.mean = torch.tensor(self.cfg.data.image_mean).view(1, 3, 1, 1)
@@ -73,7 +73,7 @@ class VadPlanner:
         lwh = np.array([traffic.agents[i].size for i in others], dtype=np.float64).reshape(-1, 3)
         boxes = np.concatenate([poses[others, :2], lwh[:, 2:3] / 2, lwh, poses[others, 2:3]], axis=1)  # (N, 7)
         imgs = render_views(self.ground, boxes, [traffic.agents[i].category for i in others], self.sensors, e2w,
-                            self.size, instance_ids=[f"{self.seed}-{i}" for i in others], lighting=self.lighting)
+                            self.size, instance_ids=[f"{self.instance_prefix}{i}" for i in others], lighting=self.lighting)
         t = self.torch.from_numpy(np.stack(imgs)).permute(0, 3, 1, 2).float().div_(255.0)
         return (t - self.mean) / self.std
 

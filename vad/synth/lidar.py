@@ -18,6 +18,15 @@ _FACE_INSET = 0.02  # [m] face points this far inside the box (on the face, floa
 _GROUND_CLEARANCE = 0.05  # [m] no ground point within this margin of a box footprint
 
 
+def _in_footprint(points: np.ndarray, box: np.ndarray, margin: float = 0.0) -> np.ndarray:
+    """(N,) bool: the points (N, >= 2) [m] within the footprint of `box` (x, y, z, l, w, h, yaw), grown by
+    `margin` [m] on every side."""
+    x, y, _z, length, w, _h, yaw = box
+    c, s = np.cos(yaw), np.sin(yaw)
+    dx, dy = points[:, 0] - x, points[:, 1] - y
+    return (np.abs(c * dx + s * dy) <= length / 2 + margin) & (np.abs(-s * dx + c * dy) <= w / 2 + margin)
+
+
 def lidar_sweep(world_to_lidar: np.ndarray, boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Points (M, 5) float32 in the lidar frame and per-box point counts (N,) for boxes (N, 7) world frame."""
     az = np.linspace(-np.pi, np.pi, _AZIMUTHS, endpoint=False)
@@ -29,12 +38,8 @@ def lidar_sweep(world_to_lidar: np.ndarray, boxes: np.ndarray) -> tuple[np.ndarr
         rings.append(p)
     ground = np.concatenate(rings)
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
-    for x, y, _z, length, w, _h, yaw in boxes:
-        c, s = np.cos(yaw), np.sin(yaw)
-        dx, dy = ground[:, 0] - x, ground[:, 1] - y
-        under = (np.abs(c * dx + s * dy) <= length / 2 + _GROUND_CLEARANCE) & (
-            np.abs(-s * dx + c * dy) <= w / 2 + _GROUND_CLEARANCE)
-        ground = ground[~under]
+    for box in boxes:
+        ground = ground[~_in_footprint(ground, box, _GROUND_CLEARANCE)]
     pts = [ground]
     g = np.array(_FACE_GRID)
     for x, y, z, length, w, h, yaw in boxes:
@@ -56,11 +61,8 @@ def lidar_sweep(world_to_lidar: np.ndarray, boxes: np.ndarray) -> tuple[np.ndarr
     counts = np.zeros(len(boxes), dtype=np.int64)
     if len(pts) > 1:  # every box counts the face points inside it, its own and those of a box overlapping it
         face = np.concatenate(pts[1:])
-        for i, (x, y, z, length, w, h, yaw) in enumerate(boxes):
-            c, s = np.cos(yaw), np.sin(yaw)
-            dx, dy = face[:, 0] - x, face[:, 1] - y
-            counts[i] = np.count_nonzero((np.abs(c * dx + s * dy) <= length / 2) & (np.abs(-s * dx + c * dy) <= w / 2)
-                                         & (np.abs(face[:, 2] - z) <= h / 2))
+        for i, box in enumerate(boxes):
+            counts[i] = np.count_nonzero(_in_footprint(face, box) & (np.abs(face[:, 2] - box[2]) <= box[5] / 2))
     allp = np.concatenate(pts)
     ring = allp[:, 3].copy()
     hom = np.concatenate([allp[:, :3], np.ones((len(allp), 1))], 1) @ world_to_lidar.T

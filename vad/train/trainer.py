@@ -217,10 +217,11 @@ class Trainer:
         if missing:
             raise TrainingError(f"{last}: cannot resume from it: no {' and no '.join(missing)} state "
                                 f"(a weights-only checkpoint: `vad predict` reads it, training cannot continue from it)")
-        diff = config_mismatch(config_to_dict(self.cfg), ckpt["config"])
+        run_cfg = config_to_dict(self.cfg)
+        diff = config_mismatch(run_cfg, ckpt["config"])
         if diff:
             raise TrainingError(f"{last}: the config does not match the checkpoint:\n  " + "\n  ".join(diff))
-        now, then = config_to_dict(self.cfg).get("train", {}), ckpt["config"].get("train", {})
+        now, then = run_cfg.get("train", {}), ckpt["config"].get("train", {})
         changed = [k for k in sorted(set(now) | set(then)) if now.get(k) != then.get(k)]
         ignored = [f"train.{k}: checkpoint {then.get(k)!r} vs run {now.get(k)!r}" for k in changed
                    if k in RESTORED_TRAIN_KEYS]
@@ -305,9 +306,6 @@ class Trainer:
         except NonFiniteLossError as e:  # the criterion stops on a non-finite total, naming the term
             raise TrainingError(f"step {self.step}: {e}") from None
         total = losses["total"]
-        if not torch.isfinite(total):
-            bad = [k for k, v in losses.items() if not torch.isfinite(v).all()]
-            raise TrainingError(f"step {self.step}: non-finite loss (terms: {', '.join(bad)})")
         self.optimizer.zero_grad(set_to_none=True)
         total.backward()
         torch.nn.utils.clip_grad_norm_(self.model.parameters(), self.cfg.train.grad_clip)
